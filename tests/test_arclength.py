@@ -215,3 +215,23 @@ def test_long_walk_step_spacing():
     for i in segs:
         k = int(np.ceil(cum[i] / S))
         assert np.linalg.norm(pts[k] - ref_point_at(c, cum, k * S)) <= 1e-9 * S
+
+
+def test_step_over_pieces_restarts_at_every_corner():
+    """--step on a curve with breaks, streamed over small windows, equals each piece sampled alone."""
+    from toolpath.arclength import step_polyline
+    P = random_walk(3000, 3, 100.0, seed=21)
+    br = [1, 2, 400, 401, 1777, 2998]
+    c = Curve(P, 0.5, breaks=br)
+    S = 0.9
+    pts, starts, rem = step_polyline(c, S, ArcLength(c, window=64))
+    cuts = [0] + br + [len(P) - 1]
+    assert len(starts) == len(cuts) - 1
+    for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])):
+        alone = Curve(P[a:b + 1], 0.5)
+        q, r = sample_step(alone, S)
+        stop = starts[k + 1] + 1 if k + 1 < len(starts) else len(pts)
+        assert np.array_equal(pts[starts[k]], P[a]) and np.array_equal(pts[stop - 1], P[b])
+        assert len(pts[starts[k]:stop]) == len(q)
+        assert np.abs(pts[starts[k]:stop] - q).max() <= 1e-9 * S
+        assert abs(rem[k] - r) <= 1e-9 * S and 0 < rem[k] <= S

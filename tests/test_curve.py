@@ -192,3 +192,25 @@ def test_windows_of_a_long_path_reproduce_its_segments():
     parts = [Curve(P[0:41], trail=P[41]), Curve(P[40:71], lead=P[39], trail=P[71]),
              Curve(P[70:], lead=P[69])]
     assert np.array_equal(np.concatenate([c.bezier for c in parts]), whole)
+
+
+def test_breaks_give_exactly_the_separate_pieces():
+    """A curve with breaks computes, all at once, the segments of the pieces built one by one."""
+    rng = np.random.default_rng(11)
+    P = rng.normal(size=(60, 3)) * rng.uniform(0.1, 10, size=(60, 1))
+    br = [1, 2, 17, 40, 58]
+    whole = Curve(P, 0.5, breaks=br)
+    cuts = [0] + br + [len(P) - 1]
+    refs = [Curve(P[a:b + 1], 0.5) for a, b in zip(cuts[:-1], cuts[1:])]
+    assert np.allclose(whole.bezier, np.concatenate([r.bezier for r in refs]), rtol=1e-13, atol=1e-13)
+    prev, nxt = whole.neighbour_edges()
+    rp, rn = zip(*(r.neighbour_edges() for r in refs))
+    assert np.array_equal(prev, np.concatenate(rp)) and np.array_equal(nxt, np.concatenate(rn))
+    for piece, ref in zip(whole.pieces(), refs):
+        assert np.array_equal(piece.points, ref.points)
+        assert np.allclose(piece.segment_eval([0, piece.n_segments - 1], [0.3, 0.7]),
+                           ref.segment_eval([0, ref.n_segments - 1], [0.3, 0.7]), rtol=1e-13, atol=1e-13)
+    with pytest.raises(ValueError):
+        Curve(P, 0.5, breaks=[0])
+    with pytest.raises(ValueError):
+        Curve(P, 0.5, closed=True, breaks=[3])

@@ -201,36 +201,56 @@ class ArcLength:
     def total(self) -> float:
         return self.total_hi + self.total_lo
 
-    def step_samples(self, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(segment, t, k) of the exact arc lengths k·step < total, in one streaming pass.
+    def step_samples(self, step: float):
+        """Samples at exact arc lengths j·step from the start of every piece (:meth:`Curve.pieces`), in
+        one streaming pass: ``(segment, t, piece, j)`` for all j·step < piece length, in path order.
 
         Each window is built once: its samples are located while it exists, and the segment lengths
-        are kept as a by-product (so ``total`` is known afterwards without a second pass).
+        are kept as a by-product (so ``total`` and the piece lengths are known afterwards). Positions
+        are formed as unevaluated pairs relative to the window (the piece's start offset from the
+        compensated prefix sums plus the exact product j·step), so no rounding of a long sum enters.
         """
-        m = self.curve.n_segments
+        curve = self.curve
+        m = curve.n_segments
+        off = curve.piece_offsets
         lengths = np.empty(m)
-        segs, ts, ks = [], [], []
-        base_hi, base_lo, k0 = 0.0, 0.0, 0
+        chi, clo = np.zeros(m + 1), np.zeros(m + 1)          # compensated prefix sums, filled per window
+        next_j = np.zeros(len(off) - 1)                       # per piece: the next multiple to place
+        segs, ts, pcs, js = [], [], [], []
         for start in self._starts:
             w = self._build(int(start))
-            lengths[start:w.stop] = w.segment_lengths
-            w_hi, w_lo = float(w._phi[-1]), float(w._plo[-1])
-            end_hi, e = _two_diff(np.array([base_hi]), -w_hi)
-            end_hi, end_lo = float(end_hi[0]), float(e[0]) + base_lo + w_lo
-            k1 = int(np.floor((end_hi + end_lo) / step)) + 2
-            k = np.arange(k0, max(k0, k1), dtype=float)
-            ph, pl = _two_product(k, step)
-            rs, rl = _two_diff(ph, base_hi)
-            rl += pl - base_lo
-            n_in = int(np.searchsorted((rs - w_hi) + (rl - w_lo), 0.0, side="left"))
-            if n_in:
-                sg, t = w.locate(rs[:n_in], rl[:n_in])
-                segs.append(sg), ts.append(t), ks.append(k[:n_in])
-            k0 += n_in
-            base_hi, base_lo = end_hi, end_lo
-        self._set_lengths(lengths)
+            stop = w.stop
+            lengths[start:stop] = w.segment_lengths
+            lhi, llo = compensated_cumsum(w.segment_lengths)
+            hi, e = _two_diff(lhi[1:], -chi[start])
+            chi[start + 1:stop + 1], clo[start + 1:stop + 1] = hi, e + llo[1:] + clo[start]
+            # Pieces meeting this window, each with its start and end relative to the window start.
+            k = np.arange(np.searchsorted(off, start, side="right") - 1,
+                          np.searchsorted(off, stop, side="left"))
+            s0, e0 = np.maximum(off[k], start), np.minimum(off[k + 1], stop)
+            ps_hi, ps_lo = _two_diff(chi[off[k]], chi[start])        # piece start − window start
+            ps_lo += clo[off[k]] - clo[start]
+            end_hi, end_lo = _two_diff(chi[e0], chi[start])          # where the piece leaves the window
+            end_lo += clo[e0] - clo[start]
+            reach = (end_hi + end_lo) - (ps_hi + ps_lo)
+            cand = np.maximum(np.floor(reach / step) + 2 - next_j[k], 0).astype(np.intp)
+            cand[s0 >= e0] = 0
+            total = int(cand.sum())
+            if total:
+                which = np.repeat(np.arange(len(k)), cand)
+                j = next_j[k][which] + (np.arange(total) - np.repeat(np.cumsum(cand) - cand, cand))
+                ph, pl = _two_product(j, step)
+                rs, rl = _two_diff(ph, -ps_hi[which])
+                rl += pl + ps_lo[which]
+                inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
+                if inside.any():
+                    sg, t = w.locate(rs[inside], rl[inside])
+                    segs.append(sg), ts.append(t), pcs.append(k[which[inside]]), js.append(j[inside])
+                    np.add.at(next_j, k[which[inside]], 1.0)
+        self._lengths = lengths
+        self._chi, self._clo = chi, clo
         cat = lambda parts, dtype: np.concatenate(parts) if parts else np.zeros(0, dtype)  # noqa: E731
-        return cat(segs, np.intp), cat(ts, float), cat(ks, float)
+        return cat(segs, np.intp), cat(ts, float), cat(pcs, np.intp), cat(js, float)
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
@@ -407,25 +427,44 @@ class _Window:
 # --- sampling -------------------------------------------------------------------------------------
 @dataclass
 class Sampling:
-    """What a sampler produced: ``pieces`` as ``[(points, closed), …]`` (the writers' input) and figures
-    for the report (keys ``length``, ``samples``)."""
+    """What a sampler produced: the polyline ``points`` with all pieces joined, ``bounds`` (start, stop)
+    of every piece in it (a piece's last point may be the next one's first: the shared corner),
+    ``closed`` per piece, and figures for the report (keys ``length``, ``samples``)."""
 
-    pieces: list
+    points: np.ndarray
+    bounds: np.ndarray
+    closed: np.ndarray
     length: float
-    samples: int
     mode: str = ""
     last_step: float | None = None            # --step: the final, shorter step of the last piece
     last_steps: list = field(default_factory=list)
     vertex_optimum: float | None = None        # --tolerance: ∫√(κ/(8E)) ds, the asymptotic optimum
     tolerance: float | None = None
 
+    @property
+    def samples(self) -> int:
+        return len(self.points)
+
+    @property
+    def pieces(self) -> list:
+        """``[(points, closed), …]`` per piece (views), the writers' input."""
+        return [(self.points[a:b], bool(c)) for (a, b), c in zip(self.bounds, self.closed)]
+
+
+def _shared_bounds(starts: np.ndarray, n: int) -> np.ndarray:
+    """(start, stop) of pieces that begin at ``starts`` and end on the next one's first point."""
+    stops = np.concatenate([starts[1:] + 1, [n]])
+    return np.column_stack([starts, stops])
+
 
 def _endpoint(curve: Curve) -> np.ndarray:
     return curve.points[0] if curve.closed else curve.points[-1]
 
 
-def sample_step(curve: Curve, step: float, arc: ArcLength | None = None) -> tuple[np.ndarray, float]:
-    """Points at arc lengths 0, S, 2S, … from the start, then the endpoint: returns (points, last step).
+def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
+    """Every piece of ``curve`` sampled at arc lengths 0, S, 2S, … from its own start (its corner is an
+    exact stop), then its endpoint: returns ``(points, starts, last_steps)`` with the pieces joined
+    (piece k is ``points[starts[k]:starts[k + 1] + 1]``, its corner shared) and each piece's final step.
 
     The last step (from the last multiple of S to the end) is in (0, S]; when the length is a multiple of
     S to within max(1e-12·S, 8ε·length) the last multiple *is* the endpoint.
@@ -433,19 +472,31 @@ def sample_step(curve: Curve, step: float, arc: ArcLength | None = None) -> tupl
     if not (step > 0 and np.isfinite(step)):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
-    seg, t, k = arc.step_samples(step)
-    K = int(k[-1]) if len(k) else 0
-    ph, pl = _two_product(np.array([float(K)]), step)
-    rem = (arc.total_hi - ph[0]) + (arc.total_lo - pl[0])
-    keep = len(k)
-    if rem <= max(1e-12 * step, 8 * _EPS * arc.total) and K > 0:   # a multiple of S: end on the end
-        keep -= 1
-        rem += step
-    pts = np.empty((keep + 1, curve.dim))
-    pts[:keep] = curve.segment_eval(seg[:keep], t[:keep])
-    pts[keep] = _endpoint(curve)
-    pts[0] = curve.points[0]
-    return pts, float(rem)
+    seg, t, piece, j = arc.step_samples(step)
+    off = curve.piece_offsets
+    K = len(off) - 1
+    count = np.bincount(piece, minlength=K)                  # multiples per piece (j = 0 .. count − 1)
+    last = np.maximum(count - 1, 0).astype(float)
+    ph, pl = _two_product(last, step)
+    len_hi, len_lo = _two_diff(arc._chi[off[1:]], arc._chi[off[:-1]])
+    len_lo += arc._clo[off[1:]] - arc._clo[off[:-1]]
+    rem = (len_hi - ph) + (len_lo - pl)
+    on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
+    rem[on_end] += step
+    keep = ~(on_end[piece] & (j == last[piece]))             # that multiple is the endpoint itself
+    pts = np.empty((int(keep.sum()) + 1, curve.dim))
+    pts[:-1] = curve.segment_eval(seg[keep], t[keep])
+    starts = np.flatnonzero(j[keep] == 0)
+    pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
+    pts[-1] = _endpoint(curve)
+    return pts, starts, rem
+
+
+def sample_step(curve: Curve, step: float, arc: ArcLength | None = None) -> tuple[np.ndarray, float]:
+    """Points at arc lengths 0, S, 2S, … from the start, then the endpoint: returns (points, last step)
+    (see :func:`step_polyline`; a curve with breaks restarts the spacing at every corner)."""
+    pts, _, rem = step_polyline(curve, step, arc)
+    return pts, float(rem[-1])
 
 
 def sample_count(curve: Curve, n: int, arc: ArcLength | None = None) -> np.ndarray:
@@ -595,7 +646,8 @@ def default_tolerance(curves) -> float:
 
 def sample_path(curves, step: float | None = None, count: int | None = None,
                 tolerance: float | None = None) -> Sampling:
-    """Sample a path of pieces (Curves meeting at corners) by one of the three modes.
+    """Sample a path — a Curve whose breaks split it into pieces meeting at corners, or a list of
+    Curves each ending where the next begins — by one of the three modes.
 
     * ``step``: every piece from its own start (its corner is an exact stop, so it is a sample) at
       spacing S, its endpoint included; ``last_steps`` holds each piece's final, shorter step.
@@ -607,49 +659,67 @@ def sample_path(curves, step: float | None = None, count: int | None = None,
     given = [x is not None for x in (step, count, tolerance)]
     if sum(given) > 1:
         raise ValueError("step, count and tolerance exclude each other")
+    curves = [curves] if isinstance(curves, Curve) else list(curves)
     arcs = [ArcLength(c) for c in curves]
     if step is not None:
-        pieces, last = [], []
-        for c, a in zip(curves, arcs):
-            pts, rem = sample_step(c, step, a)          # one streaming pass; lengths as a by-product
-            pieces.append((pts, c.closed))
-            last.append(rem)
-        length = float(sum(a.total for a in arcs))
-        return Sampling(pieces, length, _count(pieces), "step", last[-1], last)
+        parts = [step_polyline(c, step, a) for c, a in zip(curves, arcs)]
+        rems = np.concatenate([r for _, _, r in parts])
+        result = _joined(curves, [(p, b) for p, b, _ in parts], shared=True)
+        return Sampling(*result, float(sum(a.total for a in arcs)), "step", float(rems[-1]), rems.tolist())
     length = float(sum(a.total for a in arcs))
     if count is not None:
         if count < 2:
             raise ValueError("count must be at least 2")
-        if len(curves) == 1:
-            pieces = [(sample_count(curves[0], count, arcs[0]), curves[0].closed)]
-            return Sampling(pieces, length, count, "count")
         spacing = length / (count - 1)
-        starts = np.concatenate([[0.0], np.cumsum([a.total for a in arcs])])
-        k = np.arange(count)
-        which = np.clip(np.searchsorted(starts, k * spacing, side="right") - 1, 0, len(curves) - 1)
+        first = np.concatenate([[0.0], np.cumsum([a.total for a in arcs])])
+        k = np.arange(count, dtype=float)
+        which = np.clip(np.searchsorted(first, k * spacing, side="right") - 1, 0, len(curves) - 1)
         which[-1] = len(curves) - 1
-        pieces = []
-        for j, (c, a) in enumerate(zip(curves, arcs)):
-            kj = k[which == j]
-            pts = a.points(kj * spacing - starts[j]) if len(kj) else np.zeros((0, c.dim))
-            if j == len(curves) - 1:
-                pts[-1] = _endpoint(c)
-            if j == 0 and len(pts):
-                pts[0] = c.points[0]
-            pieces.append((pts, c.closed))
-        return Sampling(pieces, length, count, "count")
+        parts = []
+        for i, (c, a) in enumerate(zip(curves, arcs)):
+            kk = k[which == i]
+            if len(curves) == 1:
+                hi, lo = _two_product(kk, spacing)
+            else:
+                hi, lo = kk * spacing - first[i], np.zeros(len(kk))
+            seg, t = a.locate(hi, lo)
+            pts = c.segment_eval(seg, t)
+            off = c.piece_offsets
+            starts = np.searchsorted(seg, off[:-1], side="left")   # samples of a piece lie on its segments
+            parts.append((pts, starts))
+        pts, bounds, closed = _joined(curves, parts, shared=False)
+        if len(pts):
+            pts[0], pts[-1] = curves[0].points[0], _endpoint(curves[-1])
+        return Sampling(pts, bounds, closed, length, "count")
     tol = default_tolerance(curves) if tolerance is None else tolerance
-    pieces, optimum = [], 0.0
+    parts, optimum = [], 0.0
     for c in curves:
-        pts, opt = sample_tolerance(c, tol)
-        pieces.append((pts, c.closed))
-        optimum += opt
-    return Sampling(pieces, length, _count(pieces), "tolerance", vertex_optimum=optimum, tolerance=tol)
+        vs = []
+        for piece in c.pieces():
+            pts, opt = sample_tolerance(piece, tol)
+            vs.append(pts[:-1])
+            optimum += opt
+        starts = np.cumsum([0] + [len(v) for v in vs[:-1]])
+        parts.append((np.concatenate(vs + [[_endpoint(c)]]), starts))
+    result = _joined(curves, parts, shared=True)
+    return Sampling(*result, length, "tolerance", vertex_optimum=optimum, tolerance=tol)
 
 
-def _count(pieces) -> int:
-    """Points as written: a later piece's first point repeats the corner that ends the one before."""
-    n = sum(len(p) for p, _ in pieces)
-    n -= sum(1 for (p, _), (q, _) in zip(pieces[1:], pieces[:-1])
-             if len(p) and len(q) and np.array_equal(p[0], q[-1]))
-    return int(n)
+def _joined(curves, parts, shared: bool):
+    """One polyline from per-curve ``(points, piece starts)``: (points, bounds, closed per piece).
+
+    ``shared``: a piece ends on the next piece's first point (step and tolerance modes); otherwise the
+    pieces' samples follow each other (count mode). A curve's first point that repeats the previous
+    curve's last one is written once."""
+    pts, bounds, closed, n = [], [], [], 0
+    for c, (p, starts) in zip(curves, parts):
+        skip = 1 if pts and len(p) and len(pts[-1]) and np.array_equal(p[0], pts[-1][-1]) else 0
+        b = _shared_bounds(starts, len(p)) if shared else \
+            np.column_stack([starts, np.concatenate([starts[1:], [len(p)]])])
+        b = b + (n - skip)
+        pts.append(p[skip:])
+        bounds.append(b)
+        closed.append(np.full(len(b), c.closed and not len(c.breaks)))
+        n += len(p) - skip
+    cat = np.concatenate
+    return (cat(pts) if pts else np.zeros((0, 2)), cat(bounds).astype(np.intp), cat(closed))

@@ -110,17 +110,24 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
     u1, live1 = units(g1)
     u2, live2 = units(g2)
 
-    def separates(n):
+    def separates_rows(n, rows):
         n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-        s1 = np.einsum("kjd,kd->kj", u1, n)
-        s2 = np.einsum("kjd,kd->kj", u2, n)
-        ok1 = np.where(live1, s1 < -1e-12, True).all(axis=1)
-        ok2 = np.where(live2, s2 > 1e-12, True).all(axis=1)
+        s1 = np.einsum("kjd,kd->kj", u1[rows], n)
+        s2 = np.einsum("kjd,kd->kj", u2[rows], n)
+        ok1 = np.where(live1[rows], s1 < -1e-12, True).all(axis=1)
+        ok2 = np.where(live2[rows], s2 > 1e-12, True).all(axis=1)
         return ok1 & ok2
+
+    def separates(n):
+        return separates_rows(n, slice(None))
 
     ok = separates(u2[:, 2] - u1[:, 0])                       # bisector of the two polygon arms
     ok |= separates(u2.sum(axis=1) - u1.sum(axis=1))
     todo = np.flatnonzero(~ok)
+    if len(todo):
+        n = _interior_normal(-u1[todo], live1[todo], u2[todo], live2[todo])
+        ok[todo] = separates_rows(n, todo)
+        todo = np.flatnonzero(~ok)
     if len(todo) and len(todo) <= exact_limit:
         from scipy.optimize import linprog
         d = first.shape[2]
@@ -134,6 +141,30 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
             if res.status == 0 and -res.fun > 1e-9:
                 ok[k] = _check_normal(u1[k], live1[k], u2[k], live2[k], res.x[:d])
     return ok
+
+
+def _interior_normal(g1, live1, g2, live2) -> np.ndarray:
+    """A candidate normal ``n`` with ``n·g > 0`` for every live generator g of both rows (k, 3, d).
+
+    The normals with ``n·g ≥ 0`` for all g form a polyhedral cone whose extreme rays are perpendicular
+    to one generator (2D) or to two of them (3D: their cross product). All such rays are formed, the
+    ones (weakly) inside the cone are kept, and their sum — a positive combination of every extreme
+    ray, hence interior when the cone has interior — is returned; the caller checks it exactly.
+    """
+    g = np.concatenate([np.where(live1[..., None], g1, 0.0), np.where(live2[..., None], g2, 0.0)], axis=1)
+    live = np.concatenate([live1, live2], axis=1)
+    d = g.shape[2]
+    if d == 2:
+        perp = np.stack([-g[..., 1], g[..., 0]], axis=-1)
+    else:
+        i, j = np.triu_indices(g.shape[1], 1)
+        perp = np.cross(g[:, i], g[:, j])
+    rays = np.concatenate([perp, -perp], axis=1)                          # (k, r, d)
+    norm = np.linalg.norm(rays, axis=2, keepdims=True)
+    rays = np.where(norm > 1e-9, rays / np.where(norm > 0, norm, 1.0), 0.0)
+    dots = np.einsum("krd,kjd->krj", rays, g)
+    inside = np.where(live[:, None, :], dots >= -1e-12, True).all(axis=2) & (norm[..., 0] > 1e-9)
+    return np.einsum("kr,krd->kd", inside.astype(float), rays)
 
 
 def _check_normal(u1, live1, u2, live2, n) -> bool:
@@ -272,13 +303,14 @@ def regions_overlap(a: np.ndarray, b: np.ndarray, radius: np.ndarray, pairs: np.
 # --- the certificate ------------------------------------------------------------------------------------
 @dataclass
 class Certificate:
-    """What the certifier found and did. Indices: ``segments`` are numbered along the final pieces;
-    ``origin`` of a point is its index among the *input* waypoints (−1 for an inserted point)."""
+    """What the certifier found and did. ``curve`` is the whole certified path, one :class:`Curve` whose
+    ``breaks`` split it into the pieces; segments are numbered along it. ``point_origin`` of a point is
+    its index among the *input* waypoints (−1 for an inserted point)."""
 
     alpha: float
     closed: bool
-    pieces: list                        # list[Curve]
-    origin: list                        # per piece: input waypoint index of every point (−1: inserted)
+    curve: Curve | None = None
+    point_origin: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.intp))
     corner_violations: list = field(default_factory=list)   # [(input waypoint, angle rad)]
     corners_split: bool = False
     local: list = field(default_factory=list)               # [global segment]
@@ -293,86 +325,83 @@ class Certificate:
     crossings_allowed: bool = False     # the polygon crosses itself and the caller allows it
 
     @property
+    def pieces(self) -> list:
+        """The pieces as Curves of their own (views of ``curve``, made on first use)."""
+        cached = self.__dict__.get("_pieces")
+        if cached is None or cached[0] is not self.curve:
+            cached = (self.curve, self.curve.pieces())
+            self.__dict__["_pieces"] = cached
+        return cached[1]
+
+    @property
+    def origin(self) -> list:
+        """Per piece, the input waypoint index of every point (−1: inserted)."""
+        off = self.curve.piece_offsets
+        return [self.point_origin[s:e + 1] for s, e in zip(off[:-1], off[1:])] if not self.curve.closed \
+            else [self.point_origin]
+
+    @property
     def n_segments(self) -> int:
-        return sum(c.n_segments for c in self.pieces)
+        return self.curve.n_segments
 
     @property
     def certified(self) -> bool:
         return (self.alpha >= 0.5 and not self.local and len(self.overlap_pairs) == 0
-                and (len(self.crossing_pairs) == 0 or self.crossings_allowed) and not self.joins_failed and not self.adjacent_failed
-                and (self.corners_split or not self.corner_violations))
+                and (len(self.crossing_pairs) == 0 or self.crossings_allowed) and not self.joins_failed
+                and not self.adjacent_failed and (self.corners_split or not self.corner_violations))
 
     def segment_origin(self, g: int) -> tuple:
         """Input waypoint indices (None when inserted) at both ends of global segment ``g``."""
-        offsets = np.cumsum([0] + [c.n_segments for c in self.pieces])
-        p = int(np.searchsorted(offsets, g, side="right") - 1)
-        e = g - offsets[p]
-        o = self.origin[p]
-        a, b = int(o[e]), int(o[(e + 1) % len(o)])
+        o = self.point_origin
+        a, b = int(o[g]), int(o[(g + 1) % len(o)])
         return (a if a >= 0 else None, b if b >= 0 else None)
 
 
-def _split(points, origin, closed, at):
-    """Pieces (open) of a path split at the vertex positions ``at`` (sorted), with their join pairs."""
-    n = len(points)
+def _opened(points, origin, closed, at):
+    """The path split at the vertex positions ``at`` (sorted) as one curve's ``(points, origin, closed,
+    breaks)``: an open path keeps its points with breaks at ``at``; a closed one is opened at its first
+    corner (that point repeated at the end) with breaks at the others."""
     if len(at) == 0:
-        return [(points, origin, closed)]
-    pieces = []
-    if closed:
-        order = list(at) + [at[0] + n]
-        for s, e in zip(order[:-1], order[1:]):
-            k = np.arange(s, e + 1) % n
-            pieces.append((points[k], origin[k], False))
-    else:
-        cuts = [0] + list(at) + [n - 1]
-        for s, e in zip(cuts[:-1], cuts[1:]):
-            pieces.append((points[s:e + 1], origin[s:e + 1], False))
-    return pieces
+        return points, origin, closed, np.empty(0, dtype=np.intp)
+    if not closed:
+        return points, origin, False, np.asarray(at, dtype=np.intp)
+    k = (at[0] + np.arange(len(points) + 1)) % len(points)
+    return points[k], origin[k], False, np.asarray(at[1:], dtype=np.intp) - at[0]
 
 
 class _Layout:
-    """Global segment numbering over pieces, and which pairs are adjacent (excluded from the global rule)."""
+    """Which segment pairs are adjacent (excluded from the global rule) and which meet at a split corner."""
 
-    def __init__(self, curves, closed_path_split: bool):
-        self.counts = np.array([c.n_segments for c in curves])
-        self.offsets = np.concatenate([[0], np.cumsum(self.counts)])
-        self.piece = np.repeat(np.arange(len(curves)), self.counts)
-        self.closed = np.array([c.closed for c in curves])
-        K = len(curves)
-        joins = [(self.offsets[k + 1] - 1, self.offsets[k + 1]) for k in range(K - 1)]
+    def __init__(self, curve: Curve, closed_path_split: bool):
+        m = curve.n_segments
+        self.m = m
+        self.wraps = curve.closed or closed_path_split           # segments 0 and m − 1 meet
+        joins = [np.column_stack([curve.breaks - 1, curve.breaks])]
         if closed_path_split:
-            joins.append((self.offsets[K] - 1, self.offsets[0]))
-        self.joins = np.array(joins, dtype=np.intp).reshape(-1, 2)
-
-    def local_edge(self, g):
-        p = self.piece[g]
-        return p, g - self.offsets[p]
+            joins.append(np.array([[m - 1, 0]]))
+        self.joins = np.concatenate(joins).astype(np.intp).reshape(-1, 2)
+        # Adjacent pairs not at a split corner (tested by hulls for α ≠ ½): along pieces, and the wrap.
+        g = np.arange(m - 1)
+        inner = np.column_stack([g, g + 1])[~np.isin(g + 1, curve.breaks)]
+        self.inner = np.vstack([inner, [[m - 1, 0]]]) if curve.closed else inner
 
     def non_adjacent(self, pairs: np.ndarray) -> np.ndarray:
         i, j = pairs[:, 0], pairs[:, 1]
-        same = self.piece[i] == self.piece[j]
-        adj = same & (j - i <= 1)
-        p = self.piece[i]
-        adj |= same & self.closed[p] & (i == self.offsets[p]) & (j == self.offsets[p + 1] - 1)
-        if len(self.joins):
-            key = np.sort(self.joins, axis=1)
-            m = self.offsets[-1]
-            adj |= np.isin(i * m + j, key[:, 0] * m + key[:, 1])
-        return ~adj & (i != j)
+        adj = j - i <= 1
+        if self.wraps:
+            adj |= (i == 0) & (j == self.m - 1)
+        return ~adj
 
 
-def _check_once(curves, layout, alpha):
-    """One pass of the local, split-corner and global rules over the current pieces."""
-    B = np.concatenate([c.bezier for c in curves])
-    frames = [bounds.frame(c) for c in curves]
-    local = [int(layout.offsets[k] + s) for k, c in enumerate(curves) for s in
-             (local_violations(c, frames[k]) if alpha != 0.5 else ())]
-    exts = [bounds.segment_extents(c, True, f) for c, f in zip(curves, frames)]
-    regs = [bounds.bounding_regions(c, True, e) for c, e in zip(curves, exts)]
-    a = np.concatenate([r.a for r in regs])
-    b = np.concatenate([r.b for r in regs])
-    rad = np.concatenate([r.radius for r in regs])
-    h = np.concatenate([bounds.deviation_bounds(c, True, f, e) for c, f, e in zip(curves, frames, exts)])
+def _check_once(curve: Curve, layout: _Layout, alpha: float):
+    """One pass of the local, split-corner and global rules over the whole path (all pieces at once)."""
+    B = curve.bezier
+    f = bounds.frame(curve)
+    local = [int(s) for s in local_violations(curve, f)] if alpha != 0.5 else []
+    ext = bounds.segment_extents(curve, True, f)
+    reg = bounds.bounding_regions(curve, True, ext)
+    a, b, rad = reg.a, reg.b, reg.radius
+    h = bounds.deviation_bounds(curve, True, f, ext)
     lo, hi = region_boxes(a, b, rad)
     pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * len(a) + 1000, keep=layout.non_adjacent)
     if pairs is None:                     # dense in every axis: enclosing balls in a k-d tree, then boxes
@@ -382,22 +411,18 @@ def _check_once(curves, layout, alpha):
     over = pairs[regions_overlap(a, b, rad, pairs)]
     # Polygon edges that touch or cross: no subdivision can separate them.
     P0, P1 = B[:, 0], B[:, 3]
-    L = edge_lengths(P1 - P0)
+    L = curve.edge_lengths
     dist = bounds.segment_distances(P0[over[:, 0]], P1[over[:, 0]], P0[over[:, 1]], P1[over[:, 1]])
     crossing = over[dist <= 1e-12 * (L[over[:, 0]] + L[over[:, 1]])]
-    joins_failed = []
-    if len(layout.joins):
-        ok = hulls_meet_only_at_joint(B[layout.joins[:, 0]], B[layout.joins[:, 1]])
-        joins_failed = [tuple(map(int, p)) for p in layout.joins[~ok]]
-    adjacent_failed = []
-    if alpha != 0.5:
-        adj = [np.column_stack([layout.offsets[k] + np.arange(c.n_segments - 1),
-                                layout.offsets[k] + np.arange(1, c.n_segments)]) for k, c in enumerate(curves)]
-        adj += [np.array([[layout.offsets[k + 1] - 1, layout.offsets[k]]]) for k, c in enumerate(curves)
-                if c.closed]
-        adj = np.vstack(adj)
-        ok = hulls_meet_only_at_joint(B[adj[:, 0]], B[adj[:, 1]])
-        adjacent_failed = [tuple(map(int, p)) for p in adj[~ok]]
+
+    def failing(pairs):
+        if not len(pairs):
+            return []
+        ok = hulls_meet_only_at_joint(B[pairs[:, 0]], B[pairs[:, 1]])
+        return [tuple(map(int, p)) for p in pairs[~ok]]
+
+    joins_failed = failing(layout.joins)
+    adjacent_failed = failing(layout.inner) if alpha != 0.5 else []
     return local, over, crossing, joins_failed, adjacent_failed, float(h.max())
 
 
@@ -448,7 +473,7 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
         raise UsageError(f"overlaps policy must be one of {', '.join(OVERLAP_POLICIES)}, got {overlaps!r}")
     P = np.asarray(points, dtype=float)
     origin = np.arange(len(P)) if origin is None else np.asarray(origin, dtype=np.intp)
-    cert = Certificate(float(alpha), bool(closed), [], [])
+    cert = Certificate(float(alpha), bool(closed))
     if alpha < 0.5:
         cert.notes.append(f"alpha {alpha:g} < 1/2: the distance of the curve to its polygon is unbounded in "
                           "general (paper §4) and segments may cusp (Theorem 1); never certified")
@@ -463,16 +488,15 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
                                           for v, x in list(zip(at, ang))[:8]) +
                                 ("" if len(at) <= 8 else f" and {len(at) - 8} more"))
     split = corners == "split" and len(at) > 0
-    raw = _split(P, origin, closed, at if split else [])
+    P, origin, open_closed, breaks = _opened(P, origin, closed, at if split else [])
     cert.corners_split = split
     budget = MAX_INSERT_FACTOR * len(P) + 1000
     scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
     for round_ in range(max_rounds + 1):
-        curves = [Curve(p, alpha, c) for p, _, c in raw]
-        layout = _Layout(curves, split and closed)
-        cert.pieces = curves
-        cert.origin = [o for _, o, _ in raw]
-        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(curves, layout, alpha)
+        curve = Curve(P, alpha, open_closed, breaks=breaks)
+        layout = _Layout(curve, split and closed)
+        cert.curve, cert.point_origin = curve, origin
+        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(curve, layout, alpha)
         cert.local, cert.overlap_pairs, cert.crossing_pairs = local, over, crossing
         cert.joins_failed, cert.adjacent_failed = joins_failed, adjacent_failed
         cert.max_deviation_bound = hmax
@@ -486,31 +510,24 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
             cert.overlap_pairs = over
         todo = [over.ravel()]
         todo += [np.array(p) for p in joins_failed] + [np.array(p) for p in adjacent_failed]
-        todo = np.unique(np.concatenate(todo)).astype(np.intp) if todo else np.empty(0, np.intp)
+        todo = np.unique(np.concatenate(todo)).astype(np.intp)
         if len(todo) == 0 or overlaps != "refine":
             break
         if round_ == max_rounds or cert.inserted_points + len(todo) > budget:
             raise NotCertifiedError(f"bounding regions still overlap after {round_} refinement rounds "
                                     f"({cert.inserted_points} points inserted): " + _pair_text(cert, over))
-        piece, edge = layout.local_edge(todo)
-        lengths = np.concatenate([c.edge_lengths for c in curves])[todo]
+        lengths = curve.edge_lengths[todo]
         if lengths.min() <= REFINE_FLOOR * scale:
             raise NotCertifiedError(
                 f"bounding regions still overlap where refinement has reached edges of "
                 f"{lengths.min():.3g} ({cert.inserted_points} points inserted in {round_} rounds): "
                 + _pair_text(cert, over if len(over) else np.array(joins_failed + adjacent_failed)))
-        new_raw = []
-        for k, (p, o, c) in enumerate(raw):
-            sel = edge[piece == k]
-            if len(sel):
-                p2, mask = bounds.refine_edges(p, sel, c)
-                o2 = np.full(len(p2), -1, dtype=np.intp)
-                o2[~mask] = o
-                new_raw.append((p2, o2, c))
-                cert.inserted_points += int(mask.sum())
-            else:
-                new_raw.append((p, o, c))
-        raw = new_raw
+        P, mask = bounds.refine_edges(P, todo, open_closed)
+        new_origin = np.full(len(P), -1, dtype=np.intp)
+        new_origin[~mask] = origin
+        origin = new_origin
+        breaks = breaks + np.searchsorted(todo, breaks, side="left")   # edges before a break shift it
+        cert.inserted_points += int(mask.sum())
     if cert.crossings_allowed:
         cert.notes.append("the path crosses itself (" + _pair_text(cert, cert.crossing_pairs) + "); the "
                           "curve crosses there too. Allowed for a path among obstacles: those pairs are "

@@ -198,7 +198,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     bar = progress.for_cli(bool(quiet))          # stderr only, and only on a terminal
     try:
         progress.report(bar, "certifying", 0, 1)
-        curves, cert = pipeline.certify_pieces(prep, corners, overlaps, obs, clearance)
+        _, cert = pipeline.certify_pieces(prep, corners, overlaps, obs, clearance)
         progress.report(bar, "certifying", 1, 1)
     finally:
         if bar is not None:
@@ -209,27 +209,27 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
-        write_gcode_output(output, prep, curves, gcode, ctx.params.get("tolerance"), decimals,
+        write_gcode_output(output, prep, cert.pieces, gcode, ctx.params.get("tolerance"), decimals,
                            _certification_status(cert))
         _write_report(report_path, cert, prep)
         return
     if fmt == "bezier":
         from toolpath.io.polyline import write_bezier
         with atomic_output(output) as stream:
-            write_bezier(stream, curves, decimals)
+            write_bezier(stream, cert.pieces, decimals)
         _write_report(report_path, cert, prep)
         return
     bar = progress.for_cli(bool(quiet))
     try:
         progress.report(bar, "sampling", 0, 1)
-        sampling = pipeline.sample_path(curves, count=count, step=step, tolerance=tolerance)
+        sampling = pipeline.sample_path(cert.curve, count=count, step=step, tolerance=tolerance)
         progress.report(bar, "sampling", 1, 1)
         pieces = sampling.pieces
         from toolpath.io import polyline
         progress.report(bar, "writing", 0, 1)
         with atomic_output(output) as stream:
             if fmt == "csv":
-                polyline.write_csv(stream, pieces, decimals)
+                polyline.write_polyline_csv(stream, sampling.points, decimals)
             elif fmt == "json":
                 polyline.write_json(stream, pieces, alpha, decimals)
             else:
@@ -290,7 +290,7 @@ def check(ctx, input, input_format, columns, alpha, closed, merge_tol, quiet, as
     obs, clearance = load_clearance(obstacles, clearance)
     if obs is not None:                      # the curve as given: no refinement
         from toolpath.obstacles import check_clearance, clearance_summary
-        cert.clearance = clearance_summary(cert, check_clearance(cert.pieces, obs, clearance), obs)
+        cert.clearance = clearance_summary(cert, check_clearance([cert.curve], obs, clearance), obs)
     report = make_report(cert, prep)
     click.echo(json.dumps(report, indent=1) if as_json else summary_text(report))
     ctx.exit(0 if report["certified"] else 4)

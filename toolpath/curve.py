@@ -63,11 +63,14 @@ class Curve:
     """
 
     def __init__(self, points, alpha: float = 0.5, closed: bool = False, lead=None, trail=None,
-                 spans=None):
+                 spans=None, breaks=None):
         """``lead``/``trail``: the real waypoints just before the first and after the last point, for a
         curve that is a window of a longer open path; without them the ends use phantom points.
         ``spans`` (positive, one per edge) replaces the knot spans dᵢ^α of Eq. 1: timed keyframes
-        (tᵢ, xᵢ) mix units, so their spans are |tᵢ₊₁ − tᵢ|^α (§7.1, :mod:`toolpath.keyframes`)."""
+        (tᵢ, xᵢ) mix units, so their spans are |tᵢ₊₁ − tᵢ|^α (§7.1, :mod:`toolpath.keyframes`).
+        ``breaks`` (interior vertex indices of an open curve): the path is split there into *pieces*
+        that meet at exact-stop corners; each side of a break uses the phantom point of a piece end,
+        so the segments are exactly those of separate pieces (:meth:`pieces`), computed all at once."""
         P = np.array(points, dtype=float)
         if P.ndim != 2 or P.shape[1] < 1:
             raise ValueError(f"points must have shape (n, d), got {P.shape}")
@@ -91,6 +94,9 @@ class Curve:
         self.points = P
         self.alpha = float(alpha)
         self.closed = bool(closed)
+        self.breaks = np.unique(np.asarray([] if breaks is None else breaks, dtype=np.intp))
+        if len(self.breaks) and (closed or self.breaks[0] < 1 or self.breaks[-1] > n - 2):
+            raise ValueError("breaks must be interior vertices (1..n-2) of an open curve")
         self.edges = E
         self.edge_lengths = lengths
         self._lead_edge = self._outer_edge(P[0] - np.asarray(lead, float), "lead") if lead is not None else None
@@ -149,7 +155,10 @@ class Curve:
         """For every segment the edge before it and the edge after it (see :meth:`_outer_edges`)."""
         head, tail = self._outer_edges()
         E = self.edges
-        return np.concatenate([head[None], E[:-1]]), np.concatenate([E[1:], tail[None]])
+        prev, nxt = np.concatenate([head[None], E[:-1]]), np.concatenate([E[1:], tail[None]])
+        v = self.breaks                  # a piece end: the reflected phantom repeats the segment's own edge
+        prev[v], nxt[v - 1] = E[v], E[v - 1]
+        return prev, nxt
 
     def _bezier(self) -> np.ndarray:
         """Eq. 2 for all segments at once, in the span-ratio form of the class docstring."""
@@ -162,10 +171,15 @@ class Curve:
             a_tail = a[-1] if self._trail_edge is None else edge_lengths(tail[None])[0] ** self.alpha
         a_prev = np.concatenate([[a_head], a[:-1]])
         a_next = np.concatenate([a[1:], [a_tail]])
+        v = self.breaks
+        a_prev[v], a_next[v - 1] = a[v], a[v - 1]      # piece ends: phantom spans repeat the own span
         w = a_prev / (a_prev + a)                      # w = a₁/(a₁ + a₂)
         u = a_next / (a_next + a)                      # u = a₃/(a₃ + a₂)
         D0 = _combine(E, w, (1 - w) ** 2 / w, head, shift=1)   # B₁ − B₀ = (w E + (1−w)²/w E₋)/3
         D2 = _combine(E, u, (1 - u) ** 2 / u, tail, shift=-1)  # B₃ − B₂ = (u E + (1−u)²/u E₊)/3
+        # At a break E₋ (E₊) is the phantom edge, E itself, and w = u = ½: B₁ − B₀ = E/3 (B₃ − B₂ = E/3).
+        D0[v] = E[v] / 3.0
+        D2[v - 1] = E[v - 1] / 3.0
         self._d0, self._d2 = D0, D2
         m = len(E)
         B = np.empty((m, 4, self.dim))
@@ -179,6 +193,36 @@ class Curve:
     @property
     def n_segments(self) -> int:
         return len(self.edges)
+
+    @property
+    def piece_offsets(self) -> np.ndarray:
+        """First segment of every piece and the segment count at the end: ``[0, b₁, …, m]``."""
+        return np.concatenate([[0], self.breaks, [self.n_segments]]).astype(np.intp)
+
+    @property
+    def n_pieces(self) -> int:
+        return len(self.breaks) + 1
+
+    def pieces(self) -> list["Curve"]:
+        """The pieces between breaks as Curves of their own: views of this curve's arrays (nothing is
+        recomputed; each equals ``Curve(points[b:e + 1], alpha)``)."""
+        if not len(self.breaks):
+            return [self]
+        out = []
+        off = self.piece_offsets
+        coef = self.__dict__.get("_coef")
+        for s, e in zip(off[:-1], off[1:]):
+            c = object.__new__(Curve)
+            c.points, c.alpha, c.closed = self.points[s:e + 1], self.alpha, False
+            c.breaks = self.breaks[:0]
+            c.edges, c.edge_lengths, c.spans = self.edges[s:e], self.edge_lengths[s:e], self.spans[s:e]
+            c._lead_edge = c._trail_edge = None
+            c.knots = self.knots[s:e + 1] - self.knots[s]
+            c.bezier, c._d0, c._d2 = self.bezier[s:e], self._d0[s:e], self._d2[s:e]
+            if coef is not None:
+                c._coef = coef[:, s:e]
+            out.append(c)
+        return out
 
     @property
     def dim(self) -> int:

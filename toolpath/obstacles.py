@@ -426,19 +426,12 @@ MAX_CLEARANCE_ROUNDS = 12
 
 
 def _join_pieces(cert):
-    """The whole polygon (points, origin) of a certificate's pieces.
+    """The whole polygon (points, origin) of a certificate's curve; global segment g is its edge g.
 
-    Pieces of a split path share their corner points; a closed path split at corners comes back as one
-    closed polygon starting at its first corner (the same loop). Global segment g (numbered along the
-    pieces) is then edge g of the joined polygon.
-    """
-    pts, org = [], []
-    for k, (c, o) in enumerate(zip(cert.pieces, cert.origin)):
-        skip = 1 if k > 0 else 0
-        pts.append(c.points[skip:])
-        org.append(np.asarray(o)[skip:])
-    P, O = np.concatenate(pts), np.concatenate(org)
-    if cert.closed and len(cert.pieces) > 1:     # the last piece ends where the first began
+    A closed path split at corners was opened at its first corner (repeated at the end): it comes back
+    as the closed polygon starting there (the same loop)."""
+    P, O = cert.curve.points, cert.point_origin
+    if cert.closed and not cert.curve.closed:
         P, O = P[:-1], O[:-1]
     return P, O
 
@@ -488,7 +481,7 @@ def certify_with_clearance(prep, obstacles: Obstacles, clearance: float, corners
                            allow_crossings=True)
         except ValueError as exc:
             raise InputError(str(exc), prep.waypoints.source) from None
-        chk = check_clearance(cert.pieces, obstacles, C)
+        chk = check_clearance([cert.curve], obstacles, C)
         bad = chk.failed
         if len(bad) == 0 or not refine:
             break

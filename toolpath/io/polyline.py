@@ -46,7 +46,11 @@ def _format_rows(rows: list, dim: int, decimals: int | None) -> list[str]:
 
 
 def write_csv(stream, pieces, decimals: int | None = None, chunk: int = 200_000) -> None:
-    points = joined(pieces)
+    write_polyline_csv(stream, joined(pieces), decimals, chunk)
+
+
+def write_polyline_csv(stream, points: np.ndarray, decimals: int | None = None, chunk: int = 200_000) -> None:
+    """One polyline as CSV under the header x,y(,z)."""
     dim = points.shape[1]
     write_table(stream, points, AXES[:dim] if dim <= 3 else [f"c{i}" for i in range(dim)], decimals, chunk)
 
