@@ -569,9 +569,18 @@ def _chord_deviation_bounds(curve: Curve, u: np.ndarray, P: np.ndarray, pieces: 
 _BIG_PATH = 2000            # segments beyond which sample_tolerance places vertices in one pass
 
 
-def sample_tolerance(curve: Curve, tol: float, per_segment: int = 32, safety: float | None = None,
-                     rounds: int | None = None, max_splits: int = 60) -> tuple[np.ndarray, float]:
-    """A polyline whose distance from the curve never exceeds ``tol``: returns (vertices, optimum).
+def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, float]:
+    """A polyline whose distance from the curve never exceeds ``tol``: returns (vertices, optimum)
+    (see :func:`tolerance_polyline`)."""
+    P, _, optimum = tolerance_polyline(curve, tol, **options)
+    return P, optimum
+
+
+def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: float | None = None,
+                       rounds: int | None = None, max_splits: int = 60):
+    """A polyline whose distance from the curve never exceeds ``tol``: returns (vertices, their global
+    parameters u, optimum). Every piece (:meth:`Curve.pieces`) is placed on its own, so its corners are
+    vertices; all pieces are handled at once.
 
     A chord of length ℓ where the curvature is κ deviates by ≈ κℓ²/8, so the fewest chords for a given
     deviation equidistribute ``Φ = ∫√κ ds`` at a spacing ``h = √(8·tol)``; their number tends to the
@@ -601,15 +610,25 @@ def sample_tolerance(curve: Curve, tol: float, per_segment: int = 32, safety: fl
     optimum = float(phi[-1] / h)
     phi = phi / safety
 
+    off = curve.piece_offsets
+    ends = off * K                                               # grid index of every piece boundary
+
     def place(phi):
-        n = max(1, int(np.ceil(phi[-1] / h)))
-        u = np.interp(np.linspace(0.0, phi[-1], n + 1), phi, grid) if phi[-1] > 0 else np.array([0.0, m])
-        u[0], u[-1] = 0.0, float(m)
-        return np.unique(u)
+        # Per piece k: n_k chords equidistributing its share of Φ, its end points exactly at its corners.
+        share = phi[ends[1:]] - phi[ends[:-1]]
+        n = np.maximum(1, np.ceil(share / h)).astype(np.intp)
+        piece = np.repeat(np.arange(len(n)), n)
+        frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[piece]
+        u = np.interp(phi[ends[:-1]][piece] + frac * share[piece], phi, grid)
+        flat = share[piece] <= 0                                 # no curvature: uniform in u
+        u[flat] = off[:-1][piece[flat]] + frac[flat] * (off[1:] - off[:-1])[piece[flat]]
+        u[frac == 0] = off[:-1][piece[frac == 0]]
+        return np.unique(np.concatenate([u, [float(m)]]))
 
     def vertices(u):
         P = curve(u)
-        P[0], P[-1] = curve.points[0], _endpoint(curve)
+        P[np.searchsorted(u, off[:-1])] = curve.points[off[:-1]]
+        P[-1] = _endpoint(curve)
         return P
 
     u = place(phi)
@@ -617,7 +636,7 @@ def sample_tolerance(curve: Curve, tol: float, per_segment: int = 32, safety: fl
         P = vertices(u)
         ratio = _chord_deviation_bounds(curve, u, P) / tol
         if not (ratio > 1).any():
-            return P, optimum
+            return P, u, optimum
         extra = np.where(ratio > 1, (np.sqrt(ratio) * 1.02 - 1.0) * h, 0.0)
         phi = phi + np.interp(grid, u, np.concatenate([[0.0], np.cumsum(extra)]))
         u = place(phi)
@@ -625,7 +644,7 @@ def sample_tolerance(curve: Curve, tol: float, per_segment: int = 32, safety: fl
         P = vertices(u)
         bad = np.flatnonzero(_chord_deviation_bounds(curve, u, P) > tol)
         if not len(bad):
-            return P, optimum
+            return P, u, optimum
         mids = 0.5 * (u[bad] + u[bad + 1])
         if np.any((mids <= u[bad]) | (mids >= u[bad + 1])):
             break
@@ -694,13 +713,9 @@ def sample_path(curves, step: float | None = None, count: int | None = None,
     tol = default_tolerance(curves) if tolerance is None else tolerance
     parts, optimum = [], 0.0
     for c in curves:
-        vs = []
-        for piece in c.pieces():
-            pts, opt = sample_tolerance(piece, tol)
-            vs.append(pts[:-1])
-            optimum += opt
-        starts = np.cumsum([0] + [len(v) for v in vs[:-1]])
-        parts.append((np.concatenate(vs + [[_endpoint(c)]]), starts))
+        pts, u, opt = tolerance_polyline(c, tol)
+        parts.append((pts, np.searchsorted(u, c.piece_offsets[:-1])))
+        optimum += opt
     result = _joined(curves, parts, shared=True)
     return Sampling(*result, length, "tolerance", vertex_optimum=optimum, tolerance=tol)
 
