@@ -71,29 +71,33 @@ def certify_pieces(prep: Prepared, corners: str = "split", overlaps: str = "refi
     With ``obstacles`` (:class:`toolpath.obstacles.Obstacles`) the curve is also certified ``clearance``
     away from them, refining edges where needed (``cert.clearance`` holds the report's summary).
     """
-    from toolpath.certify import certify
-    from toolpath.report import input_origin
-    build_pieces(prep)                       # the same input errors as an uncertified build
     if obstacles is not None:
         from toolpath.obstacles import certify_with_clearance
         cert, _ = certify_with_clearance(prep, obstacles, clearance, corners, overlaps)
         return cert.pieces, cert
-    cert = certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
-                   origin=input_origin(prep))
+    cert = _certify(prep, corners, overlaps)
     return cert.pieces, cert
+
+
+def _certify(prep: Prepared, corners: str, overlaps: str):
+    """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (as in
+    :func:`build_pieces`) is an input error."""
+    from toolpath.certify import certify
+    from toolpath.report import input_origin
+    try:
+        return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
+                       origin=input_origin(prep))
+    except ValueError as exc:
+        raise InputError(str(exc), prep.waypoints.source) from None
 
 
 def certify_as_given(prep: Prepared, obstacles=None, clearance: float | None = None):
     """Certify the path as given, repairing nothing (what ``check`` reports; ``plot`` draws it when the
     policies cannot repair the path). Returns the certificate; ``cert.clearance`` with obstacles."""
-    from toolpath.certify import certify
-    from toolpath.report import input_origin
-    build_pieces(prep)
     if obstacles is not None:
         from toolpath.obstacles import certify_with_clearance
         return certify_with_clearance(prep, obstacles, clearance, "report", "report", refine=False)[0]
-    return certify(prep.waypoints.points, prep.alpha, prep.closed, "report", "report",
-                   origin=input_origin(prep))
+    return _certify(prep, "report", "report")
 
 
 def polyline_length(points: np.ndarray) -> float:
