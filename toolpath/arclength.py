@@ -65,9 +65,9 @@ def _two_product(a: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
     return p, e
 
 
-def _derivative_coefficients(curve: Curve) -> np.ndarray:
-    """``C'(t) = d₀ + d₁t + d₂t²`` per segment from the power basis of Eq. 2: shape (3, m, d)."""
-    _, c1, c2, c3 = curve._coef
+def _derivative_coefficients(coef: np.ndarray) -> np.ndarray:
+    """``C'(t) = d₀ + d₁t + d₂t²`` per segment from the power basis (4, m, d) of Eq. 2: shape (3, m, d)."""
+    _, c1, c2, c3 = coef
     return np.stack([c1, 2.0 * c2, 3.0 * c3])
 
 
@@ -150,11 +150,10 @@ class ArcLength:
     few floats per segment, and fresh memory, which costs more here than the arithmetic, is reused.
     """
 
-    def __init__(self, curve: Curve, window: int = 4096):
+    def __init__(self, curve, window: int = 4096):
+        """``curve``: a :class:`~toolpath.curve.Curve` or a :class:`~toolpath.path.Path` (whose windows
+        are built as they are reached, so that a long path is never held as one curve)."""
         self.curve = curve
-        self._dc = _derivative_coefficients(curve)                              # (3, m, d)
-        # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
-        self._noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", self._dc, self._dc)).sum(axis=0)
         self._window = window
         self._starts = np.arange(0, curve.n_segments, window)
         self._single = None
@@ -254,8 +253,10 @@ class ArcLength:
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
-        return _Window(self._dc[:, start:stop], self._noise[start:stop],
-                       start)
+        dc = _derivative_coefficients(self.curve.coef(start, stop))
+        # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
+        noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
+        return _Window(dc, noise, start)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths ``s`` (clipped to [0, total]) → (segment index, local t).
@@ -665,8 +666,9 @@ def default_tolerance(curves) -> float:
 
 def sample_path(curves, step: float | None = None, count: int | None = None,
                 tolerance: float | None = None) -> Sampling:
-    """Sample a path — a Curve whose breaks split it into pieces meeting at corners, or a list of
-    Curves each ending where the next begins — by one of the three modes.
+    """Sample a path — a Curve or :class:`~toolpath.path.Path` whose breaks split it into pieces
+    meeting at corners, or a list of Curves each ending where the next begins — by one of the three
+    modes (``step`` and ``count`` stream a Path window by window; ``tolerance`` builds its curve).
 
     * ``step``: every piece from its own start (its corner is an exact stop, so it is a sample) at
       spacing S, its endpoint included; ``last_steps`` holds each piece's final, shorter step.
@@ -678,7 +680,8 @@ def sample_path(curves, step: float | None = None, count: int | None = None,
     given = [x is not None for x in (step, count, tolerance)]
     if sum(given) > 1:
         raise ValueError("step, count and tolerance exclude each other")
-    curves = [curves] if isinstance(curves, Curve) else list(curves)
+    from toolpath.path import Path
+    curves = [curves] if isinstance(curves, (Curve, Path)) else list(curves)
     arcs = [ArcLength(c) for c in curves]
     if step is not None:
         parts = [step_polyline(c, step, a) for c, a in zip(curves, arcs)]
@@ -713,7 +716,7 @@ def sample_path(curves, step: float | None = None, count: int | None = None,
     tol = default_tolerance(curves) if tolerance is None else tolerance
     parts, optimum = [], 0.0
     for c in curves:
-        pts, u, opt = tolerance_polyline(c, tol)
+        pts, u, opt = tolerance_polyline(c.curve() if isinstance(c, Path) else c, tol)
         parts.append((pts, np.searchsorted(u, c.piece_offsets[:-1])))
         optimum += opt
     result = _joined(curves, parts, shared=True)

@@ -33,6 +33,7 @@ import numpy as np
 
 from toolpath import bounds
 from toolpath.curve import Curve, edge_lengths
+from toolpath.path import Path
 from toolpath.errors import NotCertifiedError, UsageError
 
 MIN_ANGLE = np.pi / 3            # §5: adjacent control-polygon edges must meet at more than this
@@ -44,26 +45,27 @@ LOCAL_TOL = 1e-12                # relative to the edge: rounding, not geometry
 
 
 # --- the rules, vectorized over segments / vertices ------------------------------------------------------
-def vertex_angles(points: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+def vertex_angles(points: np.ndarray, closed: bool, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
     """Angle at every vertex between its two edges: ``(vertex indices, angles in radians)``.
 
-    Open paths: the interior vertices 1..n−2; closed: every vertex (the wrap included).
+    Open paths: the interior vertices 1..n−2; closed: every vertex (the wrap included). Computed in
+    chunks of vertices, so that no temporary is as large as the path.
     """
     P = np.asarray(points, dtype=float)
-    if closed:
-        a = np.roll(P, 1, axis=0) - P
-        b = np.roll(P, -1, axis=0) - P
-        idx = np.arange(len(P))
-    else:
-        a = P[:-2] - P[1:-1]
-        b = P[2:] - P[1:-1]
-        idx = np.arange(1, len(P) - 1)
-    dot = np.einsum("ij,ij->i", a, b)
-    if P.shape[1] == 2:
-        cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
-    else:
-        cross = edge_lengths(np.cross(a, b))
-    return idx, np.arctan2(cross, dot)          # atan2: accurate for tiny and near-π angles
+    n = len(P)
+    idx = np.arange(n) if closed else np.arange(1, max(n - 1, 1))
+    ang = np.empty(len(idx))
+    for s in range(0, len(idx), chunk):
+        v = idx[s:s + chunk]
+        a = P[(v - 1) % n] - P[v]
+        b = P[(v + 1) % n] - P[v]
+        dot = np.einsum("ij,ij->i", a, b)
+        if P.shape[1] == 2:
+            cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+        else:
+            cross = edge_lengths(np.cross(a, b))
+        ang[s:s + chunk] = np.arctan2(cross, dot)          # atan2: accurate for tiny and near-π angles
+    return idx, ang
 
 
 def corner_violations(points: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -303,13 +305,13 @@ def regions_overlap(a: np.ndarray, b: np.ndarray, radius: np.ndarray, pairs: np.
 # --- the certificate ------------------------------------------------------------------------------------
 @dataclass
 class Certificate:
-    """What the certifier found and did. ``curve`` is the whole certified path, one :class:`Curve` whose
-    ``breaks`` split it into the pieces; segments are numbered along it. ``point_origin`` of a point is
-    its index among the *input* waypoints (−1 for an inserted point)."""
+    """What the certifier found and did. ``path`` is the whole certified path (:class:`Path`; ``curve``
+    builds it as one :class:`Curve` whose ``breaks`` split it into the pieces); segments are numbered
+    along it. ``point_origin`` of a point is its index among the *input* waypoints (−1: inserted)."""
 
     alpha: float
     closed: bool
-    curve: Curve | None = None
+    path: Path | None = None
     point_origin: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.intp))
     corner_violations: list = field(default_factory=list)   # [(input waypoint, angle rad)]
     corners_split: bool = False
@@ -325,6 +327,10 @@ class Certificate:
     crossings_allowed: bool = False     # the polygon crosses itself and the caller allows it
 
     @property
+    def curve(self) -> Curve:
+        return self.path.curve()
+
+    @property
     def pieces(self) -> list:
         """The pieces as Curves of their own (views of ``curve``, made on first use)."""
         cached = self.__dict__.get("_pieces")
@@ -336,13 +342,17 @@ class Certificate:
     @property
     def origin(self) -> list:
         """Per piece, the input waypoint index of every point (−1: inserted)."""
-        off = self.curve.piece_offsets
-        return [self.point_origin[s:e + 1] for s, e in zip(off[:-1], off[1:])] if not self.curve.closed \
+        off = self.path.piece_offsets
+        return [self.point_origin[s:e + 1] for s, e in zip(off[:-1], off[1:])] if not self.path.closed \
             else [self.point_origin]
 
     @property
     def n_segments(self) -> int:
-        return self.curve.n_segments
+        return self.path.n_segments
+
+    @property
+    def n_pieces(self) -> int:
+        return self.path.n_pieces
 
     @property
     def certified(self) -> bool:
@@ -372,18 +382,25 @@ def _opened(points, origin, closed, at):
 class _Layout:
     """Which segment pairs are adjacent (excluded from the global rule) and which meet at a split corner."""
 
-    def __init__(self, curve: Curve, closed_path_split: bool):
-        m = curve.n_segments
+    def __init__(self, path: Path, closed_path_split: bool):
+        m = path.n_segments
         self.m = m
-        self.wraps = curve.closed or closed_path_split           # segments 0 and m − 1 meet
-        joins = [np.column_stack([curve.breaks - 1, curve.breaks])]
+        self.wraps = path.closed or closed_path_split             # segments 0 and m − 1 meet
+        self.closed = path.closed
+        self.breaks = path.breaks
+        joins = [np.column_stack([path.breaks - 1, path.breaks])]
         if closed_path_split:
             joins.append(np.array([[m - 1, 0]]))
         self.joins = np.concatenate(joins).astype(np.intp).reshape(-1, 2)
-        # Adjacent pairs not at a split corner (tested by hulls for α ≠ ½): along pieces, and the wrap.
-        g = np.arange(m - 1)
-        inner = np.column_stack([g, g + 1])[~np.isin(g + 1, curve.breaks)]
-        self.inner = np.vstack([inner, [[m - 1, 0]]]) if curve.closed else inner
+
+    def inner(self, s: int, e: int) -> np.ndarray:
+        """Adjacent pairs (g, g + 1) with g in [s, e) that are not at a split corner, and the wrap of a
+        closed curve with its window (tested by hulls for α ≠ ½)."""
+        g = np.arange(s, min(e, self.m - 1))
+        pairs = np.column_stack([g, g + 1])[~np.isin(g + 1, self.breaks)]
+        if self.closed and s <= self.m - 1 < e:
+            pairs = np.vstack([pairs, [[self.m - 1, 0]]])
+        return pairs
 
     def non_adjacent(self, pairs: np.ndarray) -> np.ndarray:
         i, j = pairs[:, 0], pairs[:, 1]
@@ -393,37 +410,91 @@ class _Layout:
         return ~adj
 
 
-def _check_once(curve: Curve, layout: _Layout, alpha: float):
-    """One pass of the local, split-corner and global rules over the whole path (all pieces at once)."""
-    B = curve.bezier
-    f = bounds.frame(curve)
-    local = [int(s) for s in local_violations(curve, f)] if alpha != 0.5 else []
-    ext = bounds.segment_extents(curve, True, f)
-    reg = bounds.bounding_regions(curve, True, ext)
-    a, b, rad = reg.a, reg.b, reg.radius
-    h = bounds.deviation_bounds(curve, True, f, ext)
-    lo, hi = region_boxes(a, b, rad)
-    pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * len(a) + 1000, keep=layout.non_adjacent)
+def _outward32(x: np.ndarray, toward: float) -> np.ndarray:
+    """``x`` in single precision, rounded outward (toward −inf or +inf): boxes that still contain."""
+    return np.nextafter(x.astype(np.float32), np.float32(toward))
+
+
+class _Hulls:
+    """Adjacent pairs for the exact hull test, collected window by window: a pair inside one window is
+    tested there; the Bézier points of a pair split across windows are kept until both are seen."""
+
+    def __init__(self, d: int):
+        self.failed = []
+        self.pending = {}                                      # segment → Bézier points (4, d)
+        self.later = []
+
+    def see(self, pairs: np.ndarray, s: int, B: np.ndarray) -> None:
+        e = s + len(B)
+        if not len(pairs):
+            return
+        inside = (pairs >= s) & (pairs < e)
+        both = inside.all(axis=1)
+        if both.any():
+            p = pairs[both]
+            ok = hulls_meet_only_at_joint(B[p[:, 0] - s], B[p[:, 1] - s])
+            self.failed += [tuple(map(int, q)) for q in p[~ok]]
+        for q in pairs[~both]:
+            for g in q:
+                if s <= g < e:
+                    self.pending[int(g)] = B[g - s].copy()
+            self.later.append(tuple(map(int, q)))
+
+    def finish(self) -> list:
+        if self.later:
+            later = np.array(sorted(set(self.later)), dtype=np.intp)
+            first = np.stack([self.pending[int(i)] for i in later[:, 0]])
+            second = np.stack([self.pending[int(j)] for j in later[:, 1]])
+            ok = hulls_meet_only_at_joint(first, second)
+            self.failed += [tuple(map(int, q)) for q in later[~ok]]
+        return sorted(set(self.failed))
+
+
+def _check_once(path: Path, layout: _Layout, alpha: float):
+    """One pass of the local, split-corner and global rules over the whole path (all pieces at once),
+    window by window: only the regions (and single-precision boxes for the broad phase) are kept."""
+    m, d = path.n_segments, path.dim
+    a, b, rad = np.empty((m, d)), np.empty((m, d)), np.empty(m)
+    lo, hi = np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32)
+    local, hmax = [], 0.0
+    joins, inner = _Hulls(d), _Hulls(d)
+    J = layout.joins
+    by_first, by_second = np.argsort(J[:, 0], kind="stable"), np.argsort(J[:, 1], kind="stable")
+    first, second = J[by_first, 0], J[by_second, 1]
+    breaks = set(layout.breaks.tolist())
+    for s, curve in path.windows():
+        e = s + curve.n_segments
+        f = bounds.frame(curve)
+        if alpha != 0.5:
+            local += [int(s + g) for g in local_violations(curve, f)]
+        ext = bounds.segment_extents(curve, True, f)
+        reg = bounds.bounding_regions(curve, True, ext)
+        a[s:e], b[s:e], rad[s:e] = reg.a, reg.b, reg.radius
+        box_lo, box_hi = region_boxes(reg.a, reg.b, reg.radius)
+        lo[s:e], hi[s:e] = _outward32(box_lo, -np.inf), _outward32(box_hi, np.inf)
+        hmax = max(hmax, float(bounds.deviation_bounds(curve, True, f, ext).max()))
+        rows = np.union1d(by_first[np.searchsorted(first, s):np.searchsorted(first, e)],
+                          by_second[np.searchsorted(second, s):np.searchsorted(second, e)])
+        joins.see(J[rows], s, curve.bezier)                 # the joins with a segment in this window
+        if alpha != 0.5:
+            extra = [[s - 1, s]] if s > 0 and s not in breaks else []
+            extra += [[m - 1, 0]] if layout.closed and s == 0 and e < m else []
+            inner.see(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)]),
+                      s, curve.bezier)
+    pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
+    del lo, hi
     if pairs is None:                     # dense in every axis: enclosing balls in a k-d tree, then boxes
         pairs = candidate_pairs(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad)
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[layout.non_adjacent(pairs)]
     over = pairs[regions_overlap(a, b, rad, pairs)]
     # Polygon edges that touch or cross: no subdivision can separate them.
-    P0, P1 = B[:, 0], B[:, 3]
-    L = curve.edge_lengths
-    dist = bounds.segment_distances(P0[over[:, 0]], P1[over[:, 0]], P0[over[:, 1]], P1[over[:, 1]])
-    crossing = over[dist <= 1e-12 * (L[over[:, 0]] + L[over[:, 1]])]
-
-    def failing(pairs):
-        if not len(pairs):
-            return []
-        ok = hulls_meet_only_at_joint(B[pairs[:, 0]], B[pairs[:, 1]])
-        return [tuple(map(int, p)) for p in pairs[~ok]]
-
-    joins_failed = failing(layout.joins)
-    adjacent_failed = failing(layout.inner) if alpha != 0.5 else []
-    return local, over, crossing, joins_failed, adjacent_failed, float(h.max())
+    P, n = path.points, len(path.points)
+    i, j = over[:, 0], over[:, 1]
+    P0i, P1i, P0j, P1j = P[i], P[(i + 1) % n], P[j], P[(j + 1) % n]
+    dist = bounds.segment_distances(P0i, P1i, P0j, P1j)
+    crossing = over[dist <= 1e-12 * (edge_lengths(P1i - P0i) + edge_lengths(P1j - P0j))]
+    return local, over, crossing, joins.finish(), inner.finish() if alpha != 0.5 else [], hmax
 
 
 def _near_crossing(pairs: np.ndarray, crossing: np.ndarray) -> np.ndarray:
@@ -493,10 +564,10 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     budget = MAX_INSERT_FACTOR * len(P) + 1000
     scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
     for round_ in range(max_rounds + 1):
-        curve = Curve(P, alpha, open_closed, breaks=breaks)
-        layout = _Layout(curve, split and closed)
-        cert.curve, cert.point_origin = curve, origin
-        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(curve, layout, alpha)
+        path = Path(P, alpha, open_closed, breaks=breaks)
+        layout = _Layout(path, split and closed)
+        cert.path, cert.point_origin = path, origin
+        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(path, layout, alpha)
         cert.local, cert.overlap_pairs, cert.crossing_pairs = local, over, crossing
         cert.joins_failed, cert.adjacent_failed = joins_failed, adjacent_failed
         cert.max_deviation_bound = hmax
@@ -516,7 +587,7 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
         if round_ == max_rounds or cert.inserted_points + len(todo) > budget:
             raise NotCertifiedError(f"bounding regions still overlap after {round_} refinement rounds "
                                     f"({cert.inserted_points} points inserted): " + _pair_text(cert, over))
-        lengths = curve.edge_lengths[todo]
+        lengths = edge_lengths(P[(todo + 1) % len(P)] - P[todo])
         if lengths.min() <= REFINE_FLOOR * scale:
             raise NotCertifiedError(
                 f"bounding regions still overlap where refinement has reached edges of "

@@ -198,7 +198,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     bar = progress.for_cli(bool(quiet))          # stderr only, and only on a terminal
     try:
         progress.report(bar, "certifying", 0, 1)
-        _, cert = pipeline.certify_pieces(prep, corners, overlaps, obs, clearance)
+        cert = pipeline.certify_path(prep, corners, overlaps, obs, clearance)
         progress.report(bar, "certifying", 1, 1)
     finally:
         if bar is not None:
@@ -222,7 +222,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     bar = progress.for_cli(bool(quiet))
     try:
         progress.report(bar, "sampling", 0, 1)
-        sampling = pipeline.sample_path(cert.curve, count=count, step=step, tolerance=tolerance)
+        sampling = pipeline.sample_path(cert.path, count=count, step=step, tolerance=tolerance)
         progress.report(bar, "sampling", 1, 1)
         pieces = sampling.pieces
         from toolpath.io import polyline
@@ -347,8 +347,9 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
             obs, clearance = load_clearance(obstacles, clearance)
         progress.report(bar, "certifying", 0, 1)
         try:
-            curves, cert = pipeline.certify_pieces(prep, corners, overlaps,
-                                                   obs if clearance is not None else None, clearance)
+            cert = pipeline.certify_path(prep, corners, overlaps, obs if clearance is not None else None,
+                                         clearance)
+            curves = cert.pieces
         except NotCertifiedError as exc:
             if "error" in (corners, overlaps):
                 raise

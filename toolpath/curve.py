@@ -251,6 +251,10 @@ class Curve:
             return np.broadcast_to(6 * c3, t.shape[:-1] + (self.dim,)).copy()
         raise ValueError("order must be 0, 1, 2 or 3")
 
+    def coef(self, start: int, stop: int) -> np.ndarray:
+        """Power-basis coefficients (4, stop − start, d) of segments ``start..stop−1``."""
+        return self._coef[:, start:stop]
+
     def split_parameter(self, u) -> tuple[np.ndarray, np.ndarray]:
         """Global parameter ``u`` in [0, n_segments] → (segment index, local t in [0, 1])."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, float(self.n_segments))

@@ -430,8 +430,8 @@ def _join_pieces(cert):
 
     A closed path split at corners was opened at its first corner (repeated at the end): it comes back
     as the closed polygon starting there (the same loop)."""
-    P, O = cert.curve.points, cert.point_origin
-    if cert.closed and not cert.curve.closed:
+    P, O = cert.path.points, cert.point_origin
+    if cert.closed and not cert.path.closed:
         P, O = P[:-1], O[:-1]
     return P, O
 

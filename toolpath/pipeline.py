@@ -1,6 +1,6 @@
 """The one-way flow of ``toolpath smooth``: waypoints → pieces (Curves) → samples, plus the report.
 
-The CLI parses options and calls :func:`prepare`, :func:`build_pieces` and :func:`sample_pieces`; the
+The CLI parses options and calls :func:`prepare`, :func:`certify_path` and :func:`sample_path`; the
 library prints nothing: warnings are collected in ``Prepared.warnings``.
 """
 
@@ -62,21 +62,19 @@ def build_pieces(prep: Prepared) -> list[Curve]:
         raise InputError(str(exc), prep.waypoints.source) from None
 
 
-def certify_pieces(prep: Prepared, corners: str = "split", overlaps: str = "refine", obstacles=None,
-                   clearance: float | None = None):
+def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine", obstacles=None,
+                 clearance: float | None = None):
     """Certify the prepared path under the policies (paper §3–5, :mod:`toolpath.certify`).
 
-    Returns ``(pieces, certificate)``: the pieces are split at corners and refined as the policies say
-    (every waypoint stays). Raises NotCertifiedError when a policy says ``error`` or repair is impossible.
+    Returns the certificate: ``cert.path`` is split at corners and refined as the policies say (every
+    waypoint stays); ``cert.pieces`` are its pieces as Curves. Raises NotCertifiedError when a policy says ``error`` or repair is impossible.
     With ``obstacles`` (:class:`toolpath.obstacles.Obstacles`) the curve is also certified ``clearance``
     away from them, refining edges where needed (``cert.clearance`` holds the report's summary).
     """
     if obstacles is not None:
         from toolpath.obstacles import certify_with_clearance
-        cert, _ = certify_with_clearance(prep, obstacles, clearance, corners, overlaps)
-        return cert.pieces, cert
-    cert = _certify(prep, corners, overlaps)
-    return cert.pieces, cert
+        return certify_with_clearance(prep, obstacles, clearance, corners, overlaps)[0]
+    return _certify(prep, corners, overlaps)
 
 
 def _certify(prep: Prepared, corners: str, overlaps: str):

@@ -63,7 +63,7 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
         "waypoints": n_input,
         "merged_duplicates": int(prep.merged.merged),
         "segments": cert.n_segments,
-        "pieces": len(cert.pieces),
+        "pieces": cert.n_pieces,
         "closed": cert.closed,
         "corners": {
             "violations": corners,

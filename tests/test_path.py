@@ -1,0 +1,67 @@
+"""Windows of a path: the same segments as the whole curve, and the same certificate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import toolpath.path as path_module
+from tests.conftest import random_walk
+from tests.shapes import hairpin, tight_spiral
+from toolpath.certify import certify
+from toolpath.curve import Curve
+from toolpath.path import Path
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_windows_are_the_segments_of_the_whole_curve(closed):
+    P = random_walk(3000, 3, 100.0, seed=5)
+    br = [] if closed else [1, 511, 512, 1024, 1500, 2998]     # breaks on and beside window edges
+    whole = Curve(P, 0.5, closed, breaks=br)
+    path = Path(P, 0.5, closed, breaks=br, window=512)
+    assert path.n_windows == -(-whole.n_segments // 512)
+    B = np.concatenate([c.bezier for _, c in path.windows()])
+    assert np.array_equal(B, whole.bezier)
+    rng = np.random.default_rng(0)
+    seg, t = rng.integers(0, whole.n_segments, 2000), rng.uniform(size=2000)
+    for order in (0, 1, 2):
+        assert np.array_equal(path.segment_eval(seg, t, order), whole.segment_eval(seg, t, order))
+    assert np.array_equal(path.coef(1030, 1100), whole.coef(1030, 1100))
+
+
+@pytest.mark.parametrize("dim,closed,alpha", [(2, False, 0.5), (3, False, 0.5), (2, True, 0.5),
+                                              (3, True, 0.5), (2, False, 0.75), (3, True, 0.75)])
+def test_certificate_does_not_depend_on_the_window(monkeypatch, dim, closed, alpha):
+    """Certifying window by window (64 segments) finds exactly what one window finds: the same
+    corners, overlaps, split-corner joins, adjacent hull failures and refinement."""
+    P = random_walk(700, dim, 30.0, seed=dim + 10 * closed)
+    results = []
+    for window in (1 << 16, 64):
+        monkeypatch.setattr(path_module, "WINDOW", window)
+        cert = certify(P, alpha, closed, "split", "report")
+        results.append(cert)
+        assert cert.path.n_windows == -(-cert.n_segments // window)
+    one, many = results
+    assert np.array_equal(one.path.points, many.path.points)
+    assert np.array_equal(one.overlap_pairs, many.overlap_pairs)
+    assert one.local == many.local
+    assert one.joins_failed == many.joins_failed
+    assert one.adjacent_failed == many.adjacent_failed
+    assert one.max_deviation_bound == many.max_deviation_bound
+    assert len(one.overlap_pairs) > 0                        # the walk really has something to find
+
+
+def test_refinement_does_not_depend_on_the_window(monkeypatch):
+    """A spiral with a hairpin: corners split and overlaps refined the same way in windows of 16."""
+    spiral = tight_spiral(turns=6, n=120)
+    pin, _ = hairpin(25.0, 12)
+    P = np.vstack([spiral, spiral[-1] + 40 + pin])
+    out = []
+    for window in (1 << 16, 16):
+        monkeypatch.setattr(path_module, "WINDOW", window)
+        out.append(certify(P, 0.5, False, "split", "refine"))
+    one, many = out
+    assert one.certified and one.inserted_points > 0 and one.n_pieces > 1
+    assert np.array_equal(one.path.points, many.path.points)
+    assert np.array_equal(one.path.breaks, many.path.breaks)
+    assert (one.inserted_points, one.rounds) == (many.inserted_points, many.rounds)

@@ -1,0 +1,118 @@
+"""A whole path — waypoints, α, closed or open, the breaks of its pieces — held as windows of curves.
+
+A :class:`~toolpath.curve.Curve` of 10⁷ segments holds its Bézier points, edges, spans and power basis:
+about 2 GB in 3D. A :class:`Path` keeps only the waypoints and builds the curve one *window* of
+segments at a time (``Curve(lead=, trail=)``: the real neighbours at the window's ends, so every segment
+is the one the whole curve would have), for the passes that can stream — certification
+(:mod:`toolpath.certify`) and arc-length sampling (:mod:`toolpath.arclength`). Consumers that need the
+curve at once (Bézier and G-code output, pictures) ask for :meth:`Path.curve`. A path of at most one
+window is that one curve, so short paths pay nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from toolpath.curve import Curve
+
+#: Segments per window: a window's curve and its temporaries stay within some tens of megabytes.
+WINDOW = 1 << 16
+
+
+class Path:
+    """The path through ``points`` (distinct consecutive waypoints) with ``breaks`` (interior vertices
+    of an open path where pieces meet at exact-stop corners), built window by window."""
+
+    def __init__(self, points, alpha: float = 0.5, closed: bool = False, breaks=None,
+                 window: int | None = None):
+        self.points = np.asarray(points, dtype=float)
+        self.alpha = float(alpha)
+        self.closed = bool(closed)
+        self.breaks = np.unique(np.asarray([] if breaks is None else breaks, dtype=np.intp))
+        self.window = int(WINDOW if window is None else window)
+        n = len(self.points)
+        self.n_segments = n if self.closed else n - 1
+        self._whole = None
+        self._cached = (None, None)
+        if self.n_segments <= self.window:      # one window: build (and check) the curve right away
+            self._whole = Curve(self.points, self.alpha, self.closed, breaks=self.breaks)
+        else:
+            self.window_curve(0)                # the same errors as a whole build, for the first window
+
+    @property
+    def dim(self) -> int:
+        return self.points.shape[1]
+
+    @property
+    def n_windows(self) -> int:
+        return -(-self.n_segments // self.window)
+
+    @property
+    def piece_offsets(self) -> np.ndarray:
+        """First segment of every piece and the segment count at the end: ``[0, b₁, …, m]``."""
+        return np.concatenate([[0], self.breaks, [self.n_segments]]).astype(np.intp)
+
+    @property
+    def n_pieces(self) -> int:
+        return len(self.breaks) + 1
+
+    def curve(self) -> Curve:
+        """The whole curve at once (built on first use)."""
+        if self._whole is None:
+            self._whole = Curve(self.points, self.alpha, self.closed, breaks=self.breaks)
+        return self._whole
+
+    def window_curve(self, k: int) -> Curve:
+        """The curve of window ``k`` (segments ``k·window`` up to the next window), the last one kept."""
+        if self.n_windows == 1:
+            return self.curve()
+        if self._cached[0] != k:
+            self._cached = (None, None)                     # drop the old window before building
+            self._cached = (k, self._build(k * self.window, min(self.n_segments, (k + 1) * self.window)))
+        return self._cached[1]
+
+    def _build(self, s: int, e: int) -> Curve:
+        P, n = self.points, len(self.points)
+        idx = np.arange(s, e + 1) % n                       # segment i runs from point i to i + 1
+        breaks = self.breaks[(self.breaks > s) & (self.breaks < e)] - s
+        at_break = set(self.breaks[(self.breaks == s) | (self.breaks == e)].tolist())
+        lead = trail = None
+        if (s > 0 or self.closed) and s not in at_break:
+            lead = P[(s - 1) % n]
+        if (e < self.n_segments or self.closed) and e not in at_break:
+            trail = P[(e + 1) % n]
+        return Curve(P[idx], self.alpha, False, lead=lead, trail=trail, breaks=breaks)
+
+    def windows(self):
+        """``(first segment, Curve)`` for every window, in order."""
+        for k in range(self.n_windows):
+            yield k * self.window, self.window_curve(k)
+
+    # --- the parts of the Curve interface that stream ------------------------------------------------
+    def coef(self, start: int, stop: int) -> np.ndarray:
+        """Power-basis coefficients (4, stop − start, d) of segments ``start..stop−1``."""
+        parts = []
+        while start < stop:
+            k = start // self.window
+            end = min(stop, (k + 1) * self.window)
+            parts.append(self.window_curve(k).coef(start - k * self.window, end - k * self.window))
+            start = end
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
+
+    def segment_eval(self, seg, t, order: int = 0) -> np.ndarray:
+        """:meth:`Curve.segment_eval` for segments anywhere on the path (grouped by window)."""
+        seg = np.asarray(seg, dtype=np.intp)
+        t = np.asarray(t, dtype=float)
+        if self.n_windows == 1:
+            return self.curve().segment_eval(seg, t, order)
+        seg, t = np.broadcast_arrays(seg, t)
+        out = np.empty(seg.shape + (self.dim,))
+        flat_seg, flat_t, flat_out = seg.ravel(), t.ravel(), out.reshape(-1, self.dim)
+        w = flat_seg // self.window
+        order_ = np.argsort(w, kind="stable")
+        cuts = np.searchsorted(w[order_], np.arange(self.n_windows + 1))
+        for k in np.flatnonzero(np.diff(cuts)):
+            sel = order_[cuts[k]:cuts[k + 1]]
+            flat_out[sel] = self.window_curve(int(k)).segment_eval(flat_seg[sel] - k * self.window,
+                                                                   flat_t[sel], order)
+        return out
