@@ -202,12 +202,20 @@ class ArcLength:
 
     def step_samples(self, step: float):
         """Samples at exact arc lengths j·step from the start of every piece (:meth:`Curve.pieces`), in
-        one streaming pass: ``(segment, t, piece, j)`` for all j·step < piece length, in path order.
+        one streaming pass: ``(segment, t, piece, j)`` for all j·step < piece length, in path order
+        (:meth:`step_windows` window by window)."""
+        parts = list(zip(*self.step_windows(step))) or [[], [], [], []]
+        cat = lambda p, dtype: np.concatenate(p) if len(p) else np.zeros(0, dtype)  # noqa: E731
+        return tuple(cat(p, dt) for p, dt in zip(parts, (np.intp, float, np.intp, float)))
+
+    def step_windows(self, step: float):
+        """Generate ``(segment, t, piece, j)`` of :meth:`step_samples` one window at a time.
 
         Each window is built once: its samples are located while it exists, and the segment lengths
-        are kept as a by-product (so ``total`` and the piece lengths are known afterwards). Positions
-        are formed as unevaluated pairs relative to the window (the piece's start offset from the
-        compensated prefix sums plus the exact product j·step), so no rounding of a long sum enters.
+        are kept as a by-product (so ``total`` and the piece lengths are known once the generator is
+        exhausted). Positions are formed as unevaluated pairs relative to the window (the piece's start
+        offset from the compensated prefix sums plus the exact product j·step), so no rounding of a
+        long sum enters.
         """
         curve = self.curve
         m = curve.n_segments
@@ -215,7 +223,6 @@ class ArcLength:
         lengths = np.empty(m)
         chi, clo = np.zeros(m + 1), np.zeros(m + 1)          # compensated prefix sums, filled per window
         next_j = np.zeros(len(off) - 1)                       # per piece: the next multiple to place
-        segs, ts, pcs, js = [], [], [], []
         for start in self._starts:
             w = self._build(int(start))
             stop = w.stop
@@ -244,12 +251,10 @@ class ArcLength:
                 inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
                 if inside.any():
                     sg, t = w.locate(rs[inside], rl[inside])
-                    segs.append(sg), ts.append(t), pcs.append(k[which[inside]]), js.append(j[inside])
                     np.add.at(next_j, k[which[inside]], 1.0)
+                    yield sg, t, k[which[inside]], j[inside]
         self._lengths = lengths
         self._chi, self._clo = chi, clo
-        cat = lambda parts, dtype: np.concatenate(parts) if parts else np.zeros(0, dtype)  # noqa: E731
-        return cat(segs, np.intp), cat(ts, float), cat(pcs, np.intp), cat(js, float)
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
@@ -473,10 +478,12 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     if not (step > 0 and np.isfinite(step)):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
-    seg, t, piece, j = arc.step_samples(step)
+    chunks = [(curve.segment_eval(sg, t), pc, j) for sg, t, pc, j in arc.step_windows(step)]
     off = curve.piece_offsets
     K = len(off) - 1
-    count = np.bincount(piece, minlength=K)                  # multiples per piece (j = 0 .. count − 1)
+    count = np.zeros(K, dtype=np.intp)                       # multiples per piece (j = 0 .. count − 1)
+    for _, pc, _ in chunks:
+        count += np.bincount(pc, minlength=K)
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
     len_hi, len_lo = _two_diff(arc._chi[off[1:]], arc._chi[off[:-1]])
@@ -484,10 +491,17 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     rem = (len_hi - ph) + (len_lo - pl)
     on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
     rem[on_end] += step
-    keep = ~(on_end[piece] & (j == last[piece]))             # that multiple is the endpoint itself
-    pts = np.empty((int(keep.sum()) + 1, curve.dim))
-    pts[:-1] = curve.segment_eval(seg[keep], t[keep])
-    starts = np.flatnonzero(j[keep] == 0)
+    keeps = [~(on_end[pc] & (j == last[pc])) for _, pc, j in chunks]   # that multiple is the endpoint
+    pts = np.empty((sum(int(k.sum()) for k in keeps) + 1, curve.dim))
+    starts, n = [], 0
+    while chunks:                                           # move the chunks over, freeing as we go
+        X, _, j = chunks.pop(0)
+        keep = keeps.pop(0)
+        kept = int(keep.sum())
+        pts[n:n + kept] = X[keep]
+        starts.append(n + np.flatnonzero(j[keep] == 0))
+        n += kept
+    starts = np.concatenate(starts) if starts else np.zeros(0, dtype=np.intp)
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
     return pts, starts, rem

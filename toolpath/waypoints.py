@@ -37,6 +37,9 @@ class Waypoints:
         return len(self.points)
 
     def subset(self, keep: np.ndarray) -> "Waypoints":
+        if len(keep) == len(self.points):               # all kept (keep is increasing): no copies
+            return Waypoints(self.points, self.lines, self.source, self.times, self.columns,
+                             list(self.warnings), self.units)
         return Waypoints(self.points[keep], self.lines[keep], self.source,
                          None if self.times is None else self.times[keep], self.columns,
                          list(self.warnings), self.units)

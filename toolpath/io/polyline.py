@@ -61,11 +61,11 @@ def write_table(stream, points: np.ndarray, names, decimals: int | None = None,
     _finite([points])
     dim = points.shape[1]
     stream.write(",".join(names) + "\n")
-    points = points + 0.0          # -0.0 + 0.0 is 0.0: no "-0.0" in the output
-    if decimals is not None:       # nor "-0.000" for values that round to zero
-        points[np.abs(points) < 0.5 * 10.0 ** -decimals] = 0.0
     for start in range(0, len(points), chunk):
-        stream.write("\n".join(_format_rows(points[start:start + chunk].tolist(), dim, decimals)))
+        rows = points[start:start + chunk] + 0.0      # -0.0 + 0.0 is 0.0: no "-0.0" in the output
+        if decimals is not None:                      # nor "-0.000" for values that round to zero
+            rows[np.abs(rows) < 0.5 * 10.0 ** -decimals] = 0.0
+        stream.write("\n".join(_format_rows(rows.tolist(), dim, decimals)))
         stream.write("\n")
 
 
