@@ -45,32 +45,48 @@ LOCAL_TOL = 1e-12                # relative to the edge: rounding, not geometry
 
 
 # --- the rules, vectorized over segments / vertices ------------------------------------------------------
-def vertex_angles(points: np.ndarray, closed: bool, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
-    """Angle at every vertex between its two edges: ``(vertex indices, angles in radians)``.
+def vertex_angles(points: np.ndarray, closed: bool, vertices=None) -> tuple[np.ndarray, np.ndarray]:
+    """Angle at vertices between their two edges: ``(vertex indices, angles in radians)``.
 
-    Open paths: the interior vertices 1..n−2; closed: every vertex (the wrap included). Computed in
-    chunks of vertices, so that no temporary is as large as the path.
+    By default every vertex that has two edges: the interior ones 1..n−2 of an open path, all of a
+    closed one (the wrap included).
     """
     P = np.asarray(points, dtype=float)
     n = len(P)
-    idx = np.arange(n) if closed else np.arange(1, max(n - 1, 1))
-    ang = np.empty(len(idx))
-    for s in range(0, len(idx), chunk):
-        v = idx[s:s + chunk]
-        a = P[(v - 1) % n] - P[v]
-        b = P[(v + 1) % n] - P[v]
-        dot = np.einsum("ij,ij->i", a, b)
-        if P.shape[1] == 2:
-            cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    if vertices is None:
+        vertices = np.arange(n) if closed else np.arange(1, max(n - 1, 1))
+    v = np.asarray(vertices, dtype=np.intp)
+    a = P[(v - 1) % n] - P[v]
+    b = P[(v + 1) % n] - P[v]
+    dot = np.einsum("ij,ij->i", a, b)
+    if P.shape[1] == 2:
+        cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    else:
+        cross = edge_lengths(np.cross(a, b))
+    return v, np.arctan2(cross, dot)              # atan2: accurate for tiny and near-π angles
+
+
+def corner_violations(points: np.ndarray, closed: bool, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices whose angle is ≤ π/3 (§5 adjacent rule) and their angles.
+
+    A vertex can only violate where cos θ = a·b / (|a||b|) is at least about ½: that cheap test (with a
+    margin far beyond rounding) picks the candidates chunk by chunk, and only they get the exact angle.
+    """
+    P = np.asarray(points, dtype=float)
+    n = len(P)
+    first, stop = (0, n) if closed else (1, n - 1)
+    found = []
+    for s in range(first, stop, chunk):
+        e = min(stop, s + chunk)
+        if closed:
+            v = np.arange(s, e)
+            a, b = P[(v - 1) % n] - P[v], P[(v + 1) % n] - P[v]
         else:
-            cross = edge_lengths(np.cross(a, b))
-        ang[s:s + chunk] = np.arctan2(cross, dot)          # atan2: accurate for tiny and near-π angles
-    return idx, ang
-
-
-def corner_violations(points: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices whose angle is ≤ π/3 (§5 adjacent rule) and their angles."""
-    idx, ang = vertex_angles(points, closed)
+            a, b = P[s - 1:e - 1] - P[s:e], P[s + 1:e + 1] - P[s:e]
+        dot = np.einsum("ij,ij->i", a, b)
+        norms = np.sqrt(np.einsum("ij,ij->i", a, a) * np.einsum("ij,ij->i", b, b))
+        found.append(s + np.flatnonzero(dot >= (0.5 - 1e-6) * norms))
+    idx, ang = vertex_angles(P, closed, np.concatenate(found) if found else np.zeros(0, np.intp))
     bad = ang <= MIN_ANGLE * (1 + 1e-12)
     return idx[bad], ang[bad]
 
@@ -232,7 +248,7 @@ def sweep_pairs(lo: np.ndarray, hi: np.ndarray, limit: int, keep=None,
     """
     n = len(lo)
     axis = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
-    order = np.argsort(lo[:, axis], kind="stable")
+    order = np.argsort(lo[:, axis])
     start = lo[order, axis]
     end = np.searchsorted(start, hi[order, axis], side="right")
     count = np.maximum(end - np.arange(1, n + 1), 0)
@@ -288,16 +304,21 @@ def regions_overlap(a: np.ndarray, b: np.ndarray, radius: np.ndarray, pairs: np.
     i, j = pairs[:, 0], pairs[:, 1]
     if a.shape[1] != 2:
         return bounds.segment_distances(a[i], b[i], a[j], b[j]) <= radius[i] + radius[j]
-    c = 0.5 * (a + b)
-    ax = b - a
-    hl = 0.5 * edge_lengths(ax)
-    u = ax / np.maximum(2 * hl, 1e-300)[:, None]
-    v = np.column_stack([-u[:, 1], u[:, 0]])
-    d = c[j] - c[i]
+    ai, bi, aj, bj = a[i], b[i], a[j], b[j]                    # only the pairs' segments
+
+    def axes(p, q):
+        ax = q - p
+        hl = 0.5 * edge_lengths(ax)
+        u = ax / np.maximum(2 * hl, 1e-300)[:, None]
+        return hl, u, np.column_stack([-u[:, 1], u[:, 0]])
+
+    (hli, ui, vi), (hlj, uj, vj) = axes(ai, bi), axes(aj, bj)
+    d = 0.5 * ((aj + bj) - (ai + bi))
+    ri_, rj_ = radius[i], radius[j]
     separated = np.zeros(len(pairs), dtype=bool)
-    for n in (u[i], v[i], u[j], v[j]):
-        ri = hl[i] * np.abs(np.einsum("ij,ij->i", u[i], n)) + radius[i] * np.abs(np.einsum("ij,ij->i", v[i], n))
-        rj = hl[j] * np.abs(np.einsum("ij,ij->i", u[j], n)) + radius[j] * np.abs(np.einsum("ij,ij->i", v[j], n))
+    for n in (ui, vi, uj, vj):
+        ri = hli * np.abs(np.einsum("ij,ij->i", ui, n)) + ri_ * np.abs(np.einsum("ij,ij->i", vi, n))
+        rj = hlj * np.abs(np.einsum("ij,ij->i", uj, n)) + rj_ * np.abs(np.einsum("ij,ij->i", vj, n))
         separated |= np.abs(np.einsum("ij,ij->i", d, n)) > ri + rj
     return ~separated
 

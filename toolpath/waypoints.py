@@ -51,6 +51,11 @@ class Waypoints:
 
 def check_values(wp: Waypoints) -> None:
     """Refuse NaN, infinity and magnitudes whose squares would overflow, naming the line."""
+    if not len(wp.points):
+        return
+    lo, hi = float(wp.points.min()), float(wp.points.max())     # NaN propagates into both
+    if -MAX_COORDINATE <= lo and hi <= MAX_COORDINATE:          # the usual case: two reductions
+        return
     bad = ~np.isfinite(wp.points) | (np.abs(np.nan_to_num(wp.points)) > MAX_COORDINATE)
     if bad.any():
         row, col = map(int, np.argwhere(bad)[0])
@@ -85,14 +90,17 @@ def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: 
     P = wp.points
     if len(P) == 0:
         raise InputError("no waypoints", wp.source)
-    diag = float(edge_lengths((P.max(axis=0) - P.min(axis=0))[None])[0])
+    top, bottom = P.max(axis=0), P.min(axis=0)
+    diag = float(edge_lengths((top - bottom)[None])[0])
     # Edges at the level of the coordinates' rounding noise are duplicates whatever the path's size.
-    noise = 64 * np.finfo(float).eps * float(np.abs(P).max())
+    noise = 64 * np.finfo(float).eps * float(max(np.abs(top).max(), np.abs(bottom).max()))
     tol = max(rel_tol * diag, noise)
     keep = np.arange(len(P))
     while len(keep) >= 2:
-        d = edge_lengths(np.diff(P[keep], axis=0))
-        short = np.flatnonzero(d <= tol)            # edge (k, k+1) of the kept chain is too short
+        E = np.diff(P if len(keep) == len(P) else P[keep], axis=0)
+        d2 = np.einsum("ij,ij->i", E, E)
+        # Edge (k, k+1) of the kept chain is too short; squares compare where they cannot underflow.
+        short = np.flatnonzero(d2 <= tol * tol if tol > 1e-150 else np.sqrt(d2) <= tol)
         if len(short) == 0:
             break
         drop = short + 1                             # drop the later point of each short edge ...
