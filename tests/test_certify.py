@@ -195,3 +195,31 @@ def test_alpha_below_half_never_certified_and_other_alpha_checked():
     assert not certify(P, alpha=0.3, closed=True).certified
     assert "unbounded" in certify(P, alpha=0.3, closed=True).notes[0]
     assert certify(P, alpha=0.75, closed=True).certified
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hull_separation_agrees_with_a_linear_program(dim):
+    """The vectorized split-corner test (candidate normals, then the interior of the dual cone from
+    its extreme rays) decides exactly as a linear program asked for a strictly separating plane."""
+    from scipy.optimize import linprog
+    rng = np.random.default_rng(dim)
+    k = 600
+    first = rng.normal(size=(k, 4, dim))
+    second = rng.normal(size=(k, 4, dim))
+    second[:, 0] = first[:, 3]
+    fast = hulls_meet_only_at_joint(first, second)
+    X = first[:, 3]
+    ref = []
+    for q in range(k):
+        g1 = first[q, :3] - X[q]
+        g2 = second[q, 1:] - X[q]
+        u1 = g1 / np.linalg.norm(g1, axis=1, keepdims=True)
+        u2 = g2 / np.linalg.norm(g2, axis=1, keepdims=True)
+        A = np.vstack([np.hstack([u1, np.ones((3, 1))]), np.hstack([-u2, np.ones((3, 1))])])
+        c = np.zeros(dim + 1)
+        c[-1] = -1.0
+        r = linprog(c, A_ub=A, b_ub=np.zeros(6), bounds=[(-1, 1)] * dim + [(None, 1)], method="highs")
+        ref.append(r.status == 0 and -r.fun > 1e-9)
+    ref = np.array(ref)
+    assert 0.05 * k < ref.sum() < 0.95 * k                 # both outcomes are well represented
+    assert np.array_equal(fast, ref)

@@ -549,17 +549,27 @@ def _chord_deviation_bounds(curve: Curve, u: np.ndarray, P: np.ndarray, pieces: 
     a hull is reached at a control point. The maximum over all those control points therefore bounds
     the true deviation; refining by ``pieces`` makes the hull hug the curve (overestimate ≈ 1/pieces²).
     """
+    return _chord_bounds(curve, u[:-1], u[1:], P[:-1], P[1:], pieces)
+
+
+def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
+                  pieces: int = 4) -> np.ndarray:
+    """:func:`_chord_deviation_bounds` for chords ``P0[k] → P1[k]`` over parameters ``[u0[k], u1[k]]``."""
     m = curve.n_segments
-    joints = np.arange(1, m, dtype=float)
-    joints = joints[(joints > u[0]) & (joints < u[-1])]
-    br = np.union1d(u, joints)                                   # sorted breakpoints
-    chord = np.searchsorted(u, br[:-1], side="right") - 1        # chord of each part (non-decreasing)
-    ua, ub = br[:-1], br[1:]
+    if not len(u0):
+        return np.zeros(0)
+    # Every chord is cut at the segment joints strictly inside it: parts k = 0 .. nparts − 1.
+    base = np.floor(u0)
+    nparts = np.maximum(np.ceil(u1) - base, 1).astype(np.intp)
+    chord = np.repeat(np.arange(len(u0)), nparts)
+    k = np.arange(int(nparts.sum())) - np.repeat(np.cumsum(nparts) - nparts, nparts)
+    ua = np.where(k == 0, u0[chord], base[chord] + k)
+    ub = np.where(k == nparts[chord] - 1, u1[chord], base[chord] + k + 1)
     seg = np.minimum(np.floor(ua).astype(np.intp), m - 1)
     ta, tb = ua - seg, ub - seg
     c0, c1, c2, c3 = (c[seg][:, None, :] for c in curve._coef)   # (parts, 1, d)
-    A = P[chord][:, None, :]
-    AB = P[chord + 1][:, None, :] - A
+    A = P0[chord][:, None, :]
+    AB = P1[chord][:, None, :] - A
     h = ((tb - ta) / pieces)[:, None, None]
     t = ta[:, None, None] + (tb - ta)[:, None, None] * (np.arange(pieces) / pieces)[None, :, None]
     # Taylor coefficients at each sub-arc start: C(t + hτ) = x0 + e1 τ + e2 τ² + e3 τ³, τ in [0, 1].
@@ -576,7 +586,7 @@ def _chord_deviation_bounds(curve: Curve, u: np.ndarray, P: np.ndarray, pieces: 
         r = w - lam[..., None] * AB
         best = np.maximum(best, np.einsum("ijk,ijk->ij", r, r).max(axis=1))
     starts = np.flatnonzero(np.concatenate([[True], chord[1:] != chord[:-1]]))
-    bound = np.zeros(len(u) - 1)
+    bound = np.zeros(len(u0))
     bound[chord[starts]] = np.sqrt(np.maximum.reduceat(best, starts))
     return bound
 
@@ -655,15 +665,23 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
         extra = np.where(ratio > 1, (np.sqrt(ratio) * 1.02 - 1.0) * h, 0.0)
         phi = phi + np.interp(grid, u, np.concatenate([[0.0], np.cumsum(extra)]))
         u = place(phi)
+    # Split failing chords at their parameter midpoints; chords that passed keep their vertices, so
+    # only the new halves are checked again.
+    P = vertices(u)
+    bad = np.flatnonzero(_chord_deviation_bounds(curve, u, P) > tol)
     for _ in range(max_splits):
-        P = vertices(u)
-        bad = np.flatnonzero(_chord_deviation_bounds(curve, u, P) > tol)
         if not len(bad):
             return P, u, optimum
         mids = 0.5 * (u[bad] + u[bad + 1])
         if np.any((mids <= u[bad]) | (mids >= u[bad + 1])):
             break
-        u = np.sort(np.concatenate([u, mids]))
+        X = curve(mids)
+        at = bad + 1 + np.arange(len(bad))              # where the midpoints land in the new order
+        u = np.insert(u, bad + 1, mids)
+        P = np.insert(P, bad + 1, X, axis=0)
+        halves = np.concatenate([at - 1, at])           # the two halves of every split chord
+        fail = _chord_bounds(curve, u[halves], u[halves + 1], P[halves], P[halves + 1]) > tol
+        bad = np.sort(halves[fail])
     raise ValueError(f"tolerance {tol:g} is too small for double precision on this curve")
 
 

@@ -146,6 +146,9 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
         n = _interior_normal(-u1[todo], live1[todo], u2[todo], live2[todo])
         ok[todo] = separates_rows(n, todo)
         todo = np.flatnonzero(~ok)
+        # Where the generators span the space the cone is pointed and the rays were all of its
+        # extreme rays: no separating plane exists. Only rank-deficient rows need the linear program.
+        todo = todo[~_spanning(u1[todo], live1[todo], u2[todo], live2[todo])]
     if len(todo) and len(todo) <= exact_limit:
         from scipy.optimize import linprog
         d = first.shape[2]
@@ -183,6 +186,20 @@ def _interior_normal(g1, live1, g2, live2) -> np.ndarray:
     dots = np.einsum("krd,kjd->krj", rays, g)
     inside = np.where(live[:, None, :], dots >= -1e-12, True).all(axis=2) & (norm[..., 0] > 1e-9)
     return np.einsum("kr,krd->kd", inside.astype(float), rays)
+
+
+def _spanning(g1, live1, g2, live2) -> np.ndarray:
+    """Rows whose live generators (unit vectors) span the space: some pair (2D) or triple (3D) of them
+    is far from dependent."""
+    g = np.concatenate([np.where(live1[..., None], g1, 0.0), np.where(live2[..., None], g2, 0.0)], axis=1)
+    if g.shape[2] == 2:
+        i, j = np.triu_indices(g.shape[1], 1)
+        vol = g[:, i, 0] * g[:, j, 1] - g[:, i, 1] * g[:, j, 0]
+    else:
+        i, j, k = (np.array(x) for x in zip(*[(a, b, c) for a in range(6) for b in range(a + 1, 6)
+                                                for c in range(b + 1, 6)]))
+        vol = np.einsum("krd,krd->kr", np.cross(g[:, i], g[:, j]), g[:, k])
+    return np.abs(vol).max(axis=1) > 1e-6
 
 
 def _check_normal(u1, live1, u2, live2, n) -> bool:

@@ -276,3 +276,19 @@ class Curve:
         if count < 2:
             raise ValueError("count must be at least 2")
         return self(np.linspace(0.0, self.n_segments, count))
+
+
+def join_pieces(pieces) -> Curve | None:
+    """One Curve with breaks through open ``pieces`` that each begin where the one before ends (same α):
+    the same segments, computed at once. None when they do not join so (closed, other α, a gap)."""
+    if not pieces or any(c.closed for c in pieces) or len({c.alpha for c in pieces}) != 1:
+        return None
+    for prev, nxt in zip(pieces[:-1], pieces[1:]):
+        if not np.array_equal(prev.points[-1], nxt.points[0]):
+            return None
+    if len(pieces) == 1:
+        return pieces[0]
+    points = np.concatenate([pieces[0].points] + [c.points[1:] for c in pieces[1:]])
+    breaks = np.cumsum([c.n_segments for c in pieces[:-1]])
+    return Curve(points, pieces[0].alpha, breaks=breaks)
+

@@ -12,10 +12,11 @@ exactly there; LinuxCNC has no G9). A 2D path is cut at Z = 0.
 
 from __future__ import annotations
 
-from toolpath.curve import Curve
+from toolpath.curve import Curve, join_pieces
 from toolpath.errors import UsageError
 from toolpath.gcode.dialects import DIALECT_NAMES, DIALECTS, Dialect, get_dialect
-from toolpath.gcode.motion import Motion, dense_points, plan_arcs, plan_lines, plan_splines, plan_timed
+from toolpath.gcode.motion import (Motion, dense_points, plan_arcs, plan_lines, plan_lines_pieces, plan_splines,
+                                   plan_timed)
 from toolpath.gcode.writer import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
                                    GcodeSettings, check_motion_supported, render, write_program)
 
@@ -44,6 +45,9 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
         return [plan_arcs(c, s.tolerance - 2 * s.print_error, rmin=MIN_ARC_RADIUS[s.units])
                 for c in curves]
     if s.motion == "lines":
+        whole = join_pieces(curves) if sampler is None and len(curves) > 1 else None
+        if whole is not None:                   # all pieces placed at once
+            return plan_lines_pieces(whole, budget)
         return [plan_lines(c, budget, sampler) for c in curves]
     raise UsageError(f"unknown motion {s.motion!r}")
 

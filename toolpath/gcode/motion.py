@@ -80,6 +80,20 @@ def plan_lines(curve: Curve, tol: float, sampler=None, z: float = 0.0) -> Motion
     return Motion(P[0].copy(), np.full(len(P) - 1, LINE, np.int8), P[1:].copy())
 
 
+def plan_lines_pieces(curve: Curve, tol: float, z: float = 0.0) -> list[Motion]:
+    """:func:`plan_lines` for every piece of a curve with breaks, placed all at once
+    (:func:`toolpath.arclength.tolerance_polyline`; each corner is a vertex)."""
+    from toolpath.arclength import tolerance_polyline
+    try:
+        pts, u, _ = tolerance_polyline(curve, tol)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    P = as3d(pts, z)
+    starts = np.append(np.searchsorted(u, curve.piece_offsets[:-1]), len(P) - 1)
+    return [Motion(P[a].copy(), np.full(b - a, LINE, np.int8), P[a + 1:b + 1].copy())
+            for a, b in zip(starts[:-1], starts[1:])]
+
+
 def plan_splines(curve: Curve, z: float = 0.0) -> Motion:
     """One G5 per Catmull-Rom segment, exact: I J = B1 − B0, P Q = B2 − B3 (offsets taken by the writer)."""
     B = curve.bezier
