@@ -159,7 +159,7 @@ def read_table(text: str, source: str, columns: str | None = None,
         rows = [(n, line) for n, line in _data_lines(text) if n > skip]
         _locate_problem(rows, delimiter, width if all_numeric else -1, wanted, labels + ["time"], source)
         raise InputError(f"could not read the table: {exc}", source) from None
-    if all_numeric:
+    if all_numeric and wanted != list(range(data.shape[1])):
         data = data[:, wanted]
     lines = _row_lines(text if not path else None, path, skip, len(data))
     times = data[:, -1].copy() if t_index is not None else None
