@@ -223,3 +223,14 @@ def test_hull_separation_agrees_with_a_linear_program(dim):
     ref = np.array(ref)
     assert 0.05 * k < ref.sum() < 0.95 * k                 # both outcomes are well represented
     assert np.array_equal(fast, ref)
+
+
+def test_single_precision_boxes_still_contain():
+    """The broad phase keeps boxes in float32 rounded outward: never smaller than the float64 box,
+    whatever the magnitude (beyond float32's range they become infinite, still containing)."""
+    from toolpath.certify import _outward32
+    rng = np.random.default_rng(5)
+    x = np.concatenate([rng.normal(size=5000) * 10.0 ** rng.uniform(-300, 150, 5000),
+                        [0.0, -0.0, 1e150, -1e150, 3.4e38, -3.4e38, 1e-45, -1e-45]])
+    assert (_outward32(x, -np.inf).astype(float) <= x).all()
+    assert (_outward32(x, np.inf).astype(float) >= x).all()

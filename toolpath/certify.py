@@ -12,11 +12,15 @@ Paper: Yuksel, Schaefer & Keyser, *Parameterization and applications of Catmull-
 * **Split corners**: the two segments meeting at a split corner are certified by an exact, sound test: the
   convex hull of each segment's Bézier points lies in the cone at the shared waypoint spanned by its
   control points; if a plane through the waypoint has one cone strictly on each side (save the apex), the
-  hulls — hence the curves — meet only at the waypoint.
+  hulls — hence the curves — meet only at the waypoint. The plane's normal is found for all corners at
+  once: two candidate normals, then the interior of the dual cone from its extreme rays; a linear
+  program only where the generators do not span the space.
 * **Global** (§4–5): the bounding regions (boxes in 2D, cylinders ⊂ capsules in 3D, :mod:`toolpath.bounds`)
-  of non-adjacent segments must not overlap. Candidates come from a k-d tree on enclosing balls (a few
-  levels by radius, O(n log n)); exact tests follow: separating axes for oriented boxes (2D), segment–segment
-  distance for capsules (3D). Sound: touching counts as overlap.
+  of non-adjacent segments must not overlap. The path is processed window by window
+  (:class:`toolpath.path.Path`); candidates come from a sort-and-sweep of the regions' axis-aligned boxes
+  (kept in single precision, rounded outward), or, where the sweep would be dense, from a k-d tree on
+  enclosing balls (a few levels by radius, O(n log n)); exact tests follow: separating axes for oriented
+  boxes (2D), segment–segment distance for capsules (3D). Sound: touching counts as overlap.
 * **Repairs** (``overlaps="refine"``): the offending polygon edges are subdivided at their midpoints (every
   waypoint stays) and everything is re-checked, up to a limit. Polygon edges that themselves touch or cross
   cannot be repaired and raise :class:`NotCertifiedError` naming the pair.
@@ -450,7 +454,8 @@ class _Layout:
 
 def _outward32(x: np.ndarray, toward: float) -> np.ndarray:
     """``x`` in single precision, rounded outward (toward −inf or +inf): boxes that still contain."""
-    return np.nextafter(x.astype(np.float32), np.float32(toward))
+    with np.errstate(over="ignore"):                          # beyond float32: ±inf, still outward
+        return np.nextafter(x.astype(np.float32), np.float32(toward))
 
 
 class _Hulls:
