@@ -215,16 +215,17 @@ def _check_normal(u1, live1, u2, live2, n) -> bool:
 def candidate_pairs(centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """All pairs ``i < j`` (a superset allowed) with ``|cᵢ − cⱼ| ≤ Rᵢ + Rⱼ``: enclosing balls that meet.
 
-    Level by level: the balls up to the 90th percentile of the radius, τ, are paired by one k-d tree query
+    Level by level: the balls up to the 80th percentile of the radius, τ, are paired by one k-d tree query
     at distance 2τ; the larger ones are queried against them with their own radius + τ and then treated the
-    same way among themselves. Each level keeps a tenth, so O(n log n) overall.
+    same way among themselves. Each level keeps a fifth, so O(n log n) overall. (The 80th percentile
+    gave the fewest candidates per second on 3D and 2D random walks, against the 70th to 90th.)
     """
     idx = np.arange(len(radii))
     out = []
     slack = 1 + 1e-9
     while len(idx) > 1:
         R = radii[idx]
-        tau = float(np.quantile(R, 0.9)) if len(idx) > 20 else float(R.max())
+        tau = float(np.quantile(R, 0.8)) if len(idx) > 20 else float(R.max())
         small = idx[R <= tau]
         large = idx[R > tau]
         from scipy.spatial import cKDTree      # imported only where the sweep would be too dense
