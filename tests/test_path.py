@@ -65,3 +65,23 @@ def test_refinement_does_not_depend_on_the_window(monkeypatch):
     assert np.array_equal(one.path.points, many.path.points)
     assert np.array_equal(one.path.breaks, many.path.breaks)
     assert (one.inserted_points, one.rounds) == (many.inserted_points, many.rounds)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
+    """After a refinement round only pairs with a changed segment are re-tested: the outcome (points,
+    rounds, inserted points) equals re-testing every pair every round."""
+    import toolpath.certify as certify_module
+    rng = np.random.default_rng(seed)
+    spiral = tight_spiral(turns=int(rng.integers(4, 8)), n=int(rng.integers(40, 80)),
+                          pitch=float(rng.uniform(0.3, 0.8)))
+    dim = 2 + seed % 2
+    P = spiral if dim == 2 else np.column_stack([spiral, np.linspace(0, rng.uniform(0, 3), len(spiral))])
+    P = P + rng.normal(scale=0.02, size=P.shape)
+    out = []
+    for share in (0.0, 1.0):                                 # never / always incremental
+        monkeypatch.setattr(certify_module, "INCREMENTAL_SHARE", share)
+        cert = certify(P, 0.5, False, "split", "refine")
+        out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified))
+    assert np.array_equal(out[0][0], out[1][0]) and out[0][1:] == out[1][1:]
+    assert out[0][1] >= 1 and out[0][2] > 0 and out[0][3]    # refined, then certified incrementally

@@ -245,6 +245,29 @@ def candidate_pairs(centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     return np.sort(pairs, axis=1)
 
 
+def candidate_pairs_of(centers: np.ndarray, radii: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """The pairs of :func:`candidate_pairs` that involve a ball of ``active`` (indices, few): the balls
+    are put in k-d trees level by level (radius up to τ of that level) and the active ones are queried
+    against each with their own radius + τ. Each pair once, ``i < j``."""
+    from scipy.spatial import cKDTree
+    idx = np.arange(len(radii))
+    out = []
+    slack = 1 + 1e-9
+    while len(idx):
+        R = radii[idx]
+        tau = float(np.quantile(R, 0.8)) if len(idx) > 20 else float(R.max())
+        level = idx[R <= tau]
+        idx = idx[R > tau]
+        tree = cKDTree(centers[level])
+        lists = tree.query_ball_point(centers[active], (radii[active] + tau) * slack, return_sorted=False)
+        counts = np.fromiter(map(len, lists), dtype=np.intp, count=len(lists))
+        flat = np.fromiter(chain.from_iterable(lists), dtype=np.intp, count=int(counts.sum()))
+        out.append(np.column_stack([np.repeat(active, counts), level[flat]]))
+    pairs = np.sort(np.vstack(out), axis=1) if out else np.empty((0, 2), dtype=np.intp)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    return np.unique(pairs, axis=0) if len(pairs) else pairs
+
+
 #: Refinement stops (exit 4) before an edge gets shorter than this fraction of the path's diagonal: a
 #: midpoint would soon coincide with an end point, and no finer polygon can separate the regions anyway.
 REFINE_FLOOR = 1e-9
@@ -494,9 +517,18 @@ class _Hulls:
         return sorted(set(self.failed))
 
 
-def _check_once(path: Path, layout: _Layout, alpha: float):
+#: After a refinement round, a pass looks only at pairs with a changed segment once fewer than this
+#: share of the segments changed (the other pairs were tested in the round before and are the same).
+INCREMENTAL_SHARE = 0.2
+
+
+def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
     """One pass of the local, split-corner and global rules over the whole path (all pieces at once),
-    window by window: only the regions (and single-precision boxes for the broad phase) are kept."""
+    window by window: only the regions (and single-precision boxes for the broad phase) are kept.
+
+    ``changed`` (indices of segments whose curve differs from the pass before; None: all): the global
+    rule is then applied only to pairs with at least one of them, when they are few. Every other pair
+    was certified apart in that pass (a pair that overlapped had both its edges refined, so changed)."""
     m, d = path.n_segments, path.dim
     a, b, rad = np.empty((m, d)), np.empty((m, d)), np.empty(m)
     lo, hi = np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32)
@@ -525,9 +557,14 @@ def _check_once(path: Path, layout: _Layout, alpha: float):
             extra += [[m - 1, 0]] if layout.closed and s == 0 and e < m else []
             inner.see(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)]),
                       s, curve.bezier)
-    pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
+    few = changed is not None and len(changed) < INCREMENTAL_SHARE * m
+    pairs = None if few else sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
     del lo, hi
-    if pairs is None:                     # dense in every axis: enclosing balls in a k-d tree, then boxes
+    if few:
+        pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
+        pairs = pairs[boxes_meet(a, b, rad, pairs)]
+        pairs = pairs[layout.non_adjacent(pairs)]
+    elif pairs is None:                     # dense in every axis: enclosing balls in a k-d tree, then boxes
         pairs = candidate_pairs(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad)
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[layout.non_adjacent(pairs)]
@@ -539,6 +576,15 @@ def _check_once(path: Path, layout: _Layout, alpha: float):
     dist = bounds.segment_distances(P0i, P1i, P0j, P1j)
     crossing = over[dist <= 1e-12 * (edge_lengths(P1i - P0i) + edge_lengths(P1j - P0j))]
     return local, over, crossing, joins.finish(), inner.finish() if alpha != 0.5 else [], hmax
+
+
+def _changed_after(todo: np.ndarray, m_new: int, closed: bool) -> np.ndarray:
+    """Segments (new numbering) whose curve changes when the edges ``todo`` (sorted) are halved: both
+    halves, and the segment on each side (its neighbour edge changed)."""
+    ne = todo + np.arange(len(todo))                 # first half of edge e in the new numbering
+    near = (ne[:, None] + np.arange(-1, 3)[None, :]).ravel()
+    near = near % m_new if closed else near[(near >= 0) & (near < m_new)]
+    return np.unique(near)
 
 
 def _near_crossing(pairs: np.ndarray, crossing: np.ndarray) -> np.ndarray:
@@ -607,11 +653,13 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     cert.corners_split = split
     budget = MAX_INSERT_FACTOR * len(P) + 1000
     scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
+    changed = None
     for round_ in range(max_rounds + 1):
         path = Path(P, alpha, open_closed, breaks=breaks)
         layout = _Layout(path, split and closed)
         cert.path, cert.point_origin = path, origin
-        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(path, layout, alpha)
+        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(
+            path, layout, alpha, None if allow_crossings else changed)
         cert.local, cert.overlap_pairs, cert.crossing_pairs = local, over, crossing
         cert.joins_failed, cert.adjacent_failed = joins_failed, adjacent_failed
         cert.max_deviation_bound = hmax
@@ -637,6 +685,8 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
                 f"bounding regions still overlap where refinement has reached edges of "
                 f"{lengths.min():.3g} ({cert.inserted_points} points inserted in {round_} rounds): "
                 + _pair_text(cert, over if len(over) else np.array(joins_failed + adjacent_failed)))
+        n_new = len(P) + len(todo)                      # one midpoint per halved edge
+        changed = _changed_after(todo, n_new if open_closed else n_new - 1, open_closed)
         P, mask = bounds.refine_edges(P, todo, open_closed)
         new_origin = np.full(len(P), -1, dtype=np.intp)
         new_origin[~mask] = origin
