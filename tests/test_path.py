@@ -85,3 +85,25 @@ def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
         out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified))
     assert np.array_equal(out[0][0], out[1][0]) and out[0][1:] == out[1][1:]
     assert out[0][1] >= 1 and out[0][2] > 0 and out[0][3]    # refined, then certified incrementally
+
+
+@pytest.mark.parametrize("args", [["--step", "0.7"], ["--count", "5000"], []])
+def test_cli_output_does_not_depend_on_the_window(monkeypatch, tmp_path, args):
+    """smooth (default repairs: pieces and refinement) and check give the same bytes when the path is
+    processed in windows of 256 segments as in one window."""
+    from click.testing import CliRunner
+
+    from tests.shapes import write_csv
+    from toolpath.cli import cli
+    src = tmp_path / "walk.csv"
+    write_csv(src, random_walk(3000, 3, 30.0, seed=8))
+    outputs = []
+    for window in (1 << 16, 256):
+        monkeypatch.setattr(path_module, "WINDOW", window)
+        out = tmp_path / f"out{window}.csv"
+        res = CliRunner().invoke(cli, ["smooth", str(src), "-q", "-o", str(out), *args])
+        assert res.exit_code == 0, res.output
+        chk = CliRunner().invoke(cli, ["check", str(src), "--json"])
+        assert chk.exit_code == 4                            # a random walk has corners
+        outputs.append((out.read_bytes(), chk.output))
+    assert outputs[0] == outputs[1]
