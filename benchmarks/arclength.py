@@ -1,13 +1,20 @@
 """Arc-length sampling: cost per sample and spacing error, against `splines` and the evaluation floor.
 
-    python benchmarks/arclength.py            # n = 10^3, 10^4, 10^5 and the end-to-end CLI comparison
+    python benchmarks/arclength.py                  # n = 10^3, 10^4, 10^5 and the end-to-end CLI comparison
+    python benchmarks/arclength.py --baseline REV   # the same, side by side with toolpath/arclength.py of REV
 
 For every seeded 3D random walk (edge lengths varying 100x) the path is sampled at a step S giving about
-10 samples per segment. Columns: build (lengths + panels), cost per sample of `sample_step` (including
-the build; "build" is the lengths pass alone, which `--step` does not need: it streams), the floor (Curve.segment_eval at the same number of given parameters), their ratio, and the
-max spacing error |C(s_k) - exact point at k·S| / S, the exact point computed independently on a subset
-of samples (scipy quad of |C'| per segment + brentq). `splines` (CatmullRom(alpha=0.5) +
+10 samples per segment. Columns: "lengths ms", the lengths pass alone (`ArcLength(curve).total`: every
+segment length; the constructor is lazy, so timing `ArcLength(curve)` alone would measure nothing), which
+`--step` does not need separately: it streams; the cost per sample of `sample_step` (its own lengths
+pass included), the floor (Curve.segment_eval at the same number of given parameters), their ratio, and
+the max spacing error |C(s_k) - exact point at k·S| / S, the exact point computed independently on a
+subset of samples (scipy quad of |C'| per segment + brentq). `splines` (CatmullRom(alpha=0.5) +
 UnitSpeedAdapter) is timed on a prefix of the n = 10^3 path only (it costs ~20 ms per sample).
+
+With ``--baseline REV`` the module of revision REV (``git show REV:toolpath/arclength.py``) is loaded
+beside the current one and every timing alternates between the two, so that a noisy machine affects
+both alike; the end-to-end CLI run uses an export of REV (``git archive``).
 """
 
 from __future__ import annotations
@@ -42,8 +49,20 @@ def best(f, repeat=3):
     return min(times), out
 
 
-def exact_errors(curve, step, pts, picks):
-    """|pts[k] − C(exact s = k·S)| / S for k in picks, by quad + brentq, independently of toolpath."""
+def interleaved(fs, repeat=3):
+    """Best time of every function in ``fs``, the runs alternating between them (noise hits all alike)."""
+    times = [[] for _ in fs]
+    outs = [None] * len(fs)
+    for _ in range(repeat):
+        for i, f in enumerate(fs):
+            t0 = time.perf_counter()
+            outs[i] = f()
+            times[i].append(time.perf_counter() - t0)
+    return [min(t) for t in times], outs
+
+
+def reference_cumulative(curve):
+    """Cumulative arc lengths by scipy quad (8 pieces per segment), independently of toolpath."""
     c = curve._coef
 
     def speed(i, t):
@@ -60,7 +79,13 @@ def exact_errors(curve, step, pts, picks):
         comp += (total - y) + x if abs(total) >= abs(x) else (x - y) + total
         total = y
         cum.append(total + comp)
-    cum = np.array(cum)
+    return np.array(cum), seglen, speed
+
+
+def exact_errors(curve, step, pts, picks, ref):
+    """|pts[k] − C(exact s = k·S)| / S for k in picks, by quad + brentq, independently of toolpath."""
+    c = curve._coef
+    cum, seglen, speed = ref
     errs = []
     for k in picks:
         s = k * step
@@ -71,6 +96,18 @@ def exact_errors(curve, step, pts, picks):
         X = ((c[3][i] * t + c[2][i]) * t + c[1][i]) * t + c[0][i]
         errs.append(np.linalg.norm(pts[k] - X) / step)
     return max(errs)
+
+
+def load_baseline(rev):
+    """toolpath/arclength.py of git revision ``rev`` as a module (it imports the current toolpath.curve)."""
+    import importlib.util
+    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:toolpath/arclength.py"],
+                         check=True, capture_output=True, text=True).stdout
+    spec = importlib.util.spec_from_loader("arclength_baseline", loader=None)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod                 # dataclasses look their module up
+    exec(compile(src, f"{rev}:toolpath/arclength.py", "exec"), mod.__dict__)
+    return mod
 
 
 def splines_row(P, samples):
@@ -86,32 +123,44 @@ def splines_row(P, samples):
     return (time.perf_counter() - t0) / samples
 
 
-def main():
-    print("| n waypoints | samples | build ms | toolpath µs/sample | floor µs/sample | ratio | "
+def main(argv=None):
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--baseline", metavar="REV", help="compare with toolpath/arclength.py of this revision")
+    ap.add_argument("--sizes", default="1000,10000,100000", help="waypoint counts (comma separated)")
+    ap.add_argument("--no-end-to-end", action="store_true")
+    args = ap.parse_args(argv)
+    import toolpath.arclength as current
+    versions = [("this tree", current)]
+    if args.baseline:
+        versions.insert(0, (f"baseline {args.baseline}", load_baseline(args.baseline)))
+    print("| n waypoints | version | samples | lengths ms | toolpath µs/sample | floor µs/sample | ratio | "
           "max spacing error / S | splines µs/sample |")
-    print("|---|---|---|---|---|---|---|---|")
-    for n in (10**3, 10**4, 10**5):
+    print("|---|---|---|---|---|---|---|---|---|")
+    for n in map(int, args.sizes.split(",")):
         P = random_walk(n, 3, 100.0, seed=n)
         curve = Curve(P, 0.5)
-        arc = ArcLength(curve)
-        step = arc.total / (10 * curve.n_segments)
-        build, _ = best(lambda: ArcLength(curve).total)   # the lengths pass (the constructor is lazy)
-        cost, (pts, _) = best(lambda: sample_step(curve, step))
-        N = len(pts)
+        step = ArcLength(curve).total / (10 * curve.n_segments)
+        # The lengths pass (the constructor is lazy: `.total` makes it compute every segment length).
+        builds, _ = interleaved([lambda m=m: m.ArcLength(curve).total for _, m in versions])
+        costs, outs = interleaved([lambda m=m: m.sample_step(curve, step) for _, m in versions])
+        N = len(outs[-1][0])
         rng = np.random.default_rng(0)
         u = np.sort(rng.uniform(0, curve.n_segments, N))
         seg, t = curve.split_parameter(u)
         floor, _ = best(lambda: curve.segment_eval(seg, t))
         picks = np.unique(np.concatenate([[0, 1, N - 2], rng.integers(0, N - 1, 200)]))
-        err = exact_errors(curve, step, pts, picks)
-        sp = ""
-        if n == 10**3:
-            sub = P[:31]
-            r = splines_row(sub, 50)
-            sp = f"{r * 1e6:.0f} (30 segments, 50 samples)" if r else "not installed"
-        print(f"| {n} | {N} | {build * 1e3:.1f} | {cost / N * 1e6:.3f} | {floor / N * 1e6:.3f} | "
-              f"{cost / floor:.2f} | {err:.1e} | {sp} |", flush=True)
-    end_to_end()
+        ref = reference_cumulative(curve)
+        for (name, _), build, cost, (pts, _) in zip(versions, builds, costs, outs):
+            err = exact_errors(curve, step, pts, picks, ref)
+            sp = ""
+            if n == 10**3 and name == "this tree":
+                r = splines_row(P[:31], 50)
+                sp = f"{r * 1e6:.0f} (30 segments, 50 samples)" if r else "not installed"
+            print(f"| {n} | {name} | {len(pts)} | {build * 1e3:.1f} | {cost / len(pts) * 1e6:.3f} | "
+                  f"{floor / N * 1e6:.3f} | {cost / floor:.2f} | {err:.1e} | {sp} |", flush=True)
+    if not args.no_end_to_end:
+        end_to_end(args.baseline)
 
 
 TRIVIAL = """
@@ -128,7 +177,7 @@ with atomic_output(sys.argv[2]) as f:
 """
 
 
-def end_to_end():
+def end_to_end(baseline=None):
     P = random_walk(100_000, 3, 100.0, seed=7)
     curve = Curve(P, 0.5)
     step = ArcLength(curve).total / 1_000_000
@@ -137,20 +186,34 @@ def end_to_end():
         np.savetxt(src, P, delimiter=",", header="x,y,z", comments="")
         trivial = os.path.join(d, "trivial.py")
         Path(trivial).write_text(TRIVIAL)
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
+        trees = [("this tree", str(ROOT))]
+        if baseline:
+            export = os.path.join(d, "baseline")
+            os.mkdir(export)
+            archive = subprocess.run(["git", "-C", str(ROOT), "archive", baseline, "toolpath"],
+                                     check=True, capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", export], input=archive, check=True)
+            trees.insert(0, (f"baseline {baseline}", export))
 
-        def run(args):
+        def run(args, tree):
+            env = dict(os.environ, PYTHONPATH=tree)
             t0 = time.perf_counter()
             subprocess.run([sys.executable, *args], check=True, env=env, capture_output=True)
             return time.perf_counter() - t0
 
-        ours = min(run(["-m", "toolpath", "smooth", src, "-o", os.path.join(d, "a.csv"), "-q",
-                        "--corners", "ignore", "--overlaps", "ignore", "--step", repr(step)])
-                   for _ in range(2))
-        rows = sum(1 for _ in open(os.path.join(d, "a.csv"))) - 1
-        base = min(run([trivial, src, os.path.join(d, "b.csv"), str(rows)]) for _ in range(2))
-    print(f"\nend to end, 100k waypoints -> {rows} points: toolpath smooth --step {ours:.2f} s, "
-          f"trivial pipeline {base:.2f} s, ratio {ours / base:.2f}")
+        ours = {name: [] for name, _ in trees}
+        base = []
+        for _ in range(2):
+            for name, tree in trees:
+                ours[name].append(run(["-m", "toolpath", "smooth", src, "-o", os.path.join(d, "a.csv"), "-q",
+                                       "--corners", "ignore", "--overlaps", "ignore", "--step", repr(step)],
+                                      tree))
+            rows = sum(1 for _ in open(os.path.join(d, "a.csv"))) - 1
+            base.append(run([trivial, src, os.path.join(d, "b.csv"), str(rows)], str(ROOT)))
+    print()
+    for name, _ in trees:
+        print(f"end to end ({name}), 100k waypoints -> {rows} points: toolpath smooth --step "
+              f"{min(ours[name]):.2f} s, trivial pipeline {min(base):.2f} s, ratio {min(ours[name]) / min(base):.2f}")
 
 
 if __name__ == "__main__":
