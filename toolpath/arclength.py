@@ -96,6 +96,30 @@ def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
 _BUILD_CHUNK = 1024                    # segments per block of panel building (temporaries stay small)
 
 
+_POWERS = np.vander(_NODES, 3, increasing=True).T                                 # (3, N+1): 1, x, x²
+
+
+def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|C'| at the Chebyshev nodes of the panels [a, b] of segments ``local``: shape (P, N+1).
+
+    The derivative is re-expanded about each panel's midpoint c, ``C'(c + h·x) = e₀ + e₁x + e₂x²``
+    (``e₀ = C'(c)``, ``e₁ = h·C''(c)``, ``e₂ = h²d₂``), so the values at all nodes of all panels are one
+    matrix product (P·dim, 3) @ (3, N+1); the vector form is kept (no √ of a quartic).
+    """
+    d0, d1, d2 = dc[0, local], dc[1, local], dc[2, local]          # (P, dim)
+    c = (0.5 * (a + b))[:, None]
+    h = (0.5 * (b - a))[:, None]
+    E = np.empty(d0.shape + (3,))
+    E[..., 2] = d2 * (h * h)
+    g = d2 * c
+    E[..., 1] = (d1 + 2.0 * g) * h
+    E[..., 0] = (g + d1) * c + d0
+    D = (E.reshape(-1, 3) @ _POWERS).reshape(d0.shape + (_N + 1,))  # (P, dim, N+1)
+    D *= D
+    v = D.sum(axis=1)
+    return np.sqrt(v, out=v)
+
+
 def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     """Adaptive panels of the segments ``seg`` (derivative coefficients (3, k, d), noise (k,)): list of
     accepted (segment, a, b, speed coefficients) groups, halving unresolved panels level by level.
@@ -110,11 +134,7 @@ def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     out = []
     cap = 64 * len(seg)
     for depth in range(_MAX_SPLITS + 1):
-        half = 0.5 * (b - a)
-        t = (a[:, None] + half[:, None] * (_NODES + 1.0)[None, :])[..., None]     # (P, N+1, 1)
-        d = dc[:, local][:, :, None, :]                                         # (3, P, 1, dim)
-        D = (d[2] * t + d[1]) * t + d[0]
-        coef = np.sqrt(np.einsum("pnk,pnk->pn", D, D)) @ _TO_COEF              # speed series in x
+        coef = _node_speeds(dc, local, a, b) @ _TO_COEF                      # speed series in x
         ok = np.abs(coef[:, -2:]).max(axis=1) <= _TAIL * np.abs(coef[:, 0]) + noise[local]
         if depth == _MAX_SPLITS or 2 * len(local) > cap:
             ok[:] = True
