@@ -79,6 +79,7 @@ _INTEGRATE = np.array([np.polynomial.chebyshev.chebint(np.eye(_N + 1)[k], lbnd=-
                        for k in range(_N + 1)])                                  # (N+1, N+2)
 _SIGNS = (-1.0) ** np.arange(_N + 1)
 _TRUNCATED = 13                        # coefficients of F used for the first, cheap Newton steps                                             # T_k(−1)
+_CHEAP_STEPS = 1                       # Newton steps on the truncated series
 _MAX_SPLITS = 48                       # a panel narrower than 2^-48 of a segment is accepted as it is
 _TAIL = 1e-12                          # relative size of the last Chebyshev coefficients of the speed
 
@@ -93,6 +94,10 @@ def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
     return coef[0] + x * b1 - b2
 
 
+_KNOTS = 8                             # sub-intervals per panel of the piecewise-cubic inverse guess
+_KX = -np.cos(np.pi * np.arange(_KNOTS + 1) / _KNOTS)                            # −1 … 1 (Chebyshev)
+_KX[0], _KX[-1] = -1.0, 1.0
+_KT = np.polynomial.chebyshev.chebvander(_KX, _N + 1).T                          # (N+2, K+1)
 _BUILD_CHUNK = 1024                    # segments per block of panel building (temporaries stay small)
 
 
@@ -339,7 +344,7 @@ class _Window:
         keep = []
         for start in range(0, m, _BUILD_CHUNK):
             seg = np.arange(start, min(m, start + _BUILD_CHUNK))
-            keep.extend(_panels(dc[:, seg], noise[seg], seg))
+            keep.extend(_panels(dc[:, start:start + _BUILD_CHUNK], noise[seg], seg))
         seg, a, b, coef = (np.concatenate(x) for x in zip(*keep))
         order = np.lexsort((a, seg))
         self._lseg, self._pa, self._pb = seg[order], a[order], b[order]
@@ -348,12 +353,15 @@ class _Window:
         vcoef = coef[order] * half[:, None]                  # dF/dx, x in [−1, 1]
         fcoef = vcoef @ _INTEGRATE                           # F(x) = arc length from a
         self._plen = fcoef.sum(axis=1)                       # F(1): T_k(1) = 1
-        self._dv0 = vcoef @ _SIGNS                           # dF/dx at x = −1 and x = 1
-        self._dv1 = vcoef.sum(axis=1)
         self._fT = np.ascontiguousarray(fcoef.T)             # (N+2, panels): gathers by column
+        # F and dF/dx at the knots _KX of every panel, for the piecewise cubic guess of the inverse;
+        # _kstart: window-relative arc length where each sub-interval starts (a sorted fine grid).
+        self._kF = fcoef @ _KT                               # (panels, K+1)
+        self._kV = vcoef @ _KT[:_N + 1]
         self._dc = dc
         self._ptol = 1e-12 * self._plen + noise[self._lseg] * half + 1e-300
         self._phi, self._plo = compensated_cumsum(self._plen)
+        self._kstart = (self._phi[:-1, None] + self._kF[:, :-1]).ravel()
         first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
         self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
 
@@ -377,14 +385,24 @@ class _Window:
         r = (s - self._phi[p]) + (s_lo - self._plo[p])
         plen = self._plen[p]
         np.clip(r, 0.0, plen, out=r)
+        # Monotone cubic Hermite guess of x(σ) on the knot interval [X₀, X₁] holding r (found on the fine
+        # grid _kstart): values F(Xₖ), slopes dx/dσ = 1/F'(Xₖ), clipped to [0, 3·secant] (Fritsch–Carlson).
+        j = np.searchsorted(self._kstart, s, side="right") - 1
+        j -= p * _KNOTS
+        np.clip(j, 0, _KNOTS - 1, out=j)
+        k = p * (_KNOTS + 1) + j
+        kF, kV = self._kF.ravel(), self._kV.ravel()
+        F0, F1 = kF[k], kF[k + 1]
+        X0, X1 = _KX[j], _KX[j + 1]
+        w = F1 - F0
+        dX = X1 - X0
         with np.errstate(divide="ignore", invalid="ignore"):
-            th = np.where(plen > 0, r / plen, 0.0)
-            # Monotone cubic Hermite guess of x(σ): slopes dx/dθ = 2·len / F'(±1), clipped (Fritsch–Carlson).
-            m0 = np.clip(np.nan_to_num(plen / self._dv0[p], nan=1.0, posinf=3.0), 0.0, 3.0)
-            m1 = np.clip(np.nan_to_num(plen / self._dv1[p], nan=1.0, posinf=3.0), 0.0, 3.0)
+            th = np.clip(np.where(w > 0, (r - F0) / w, 0.0), 0.0, 1.0)
+            m0 = np.clip(np.nan_to_num(w / (dX * kV[k]), nan=1.0, posinf=3.0), 0.0, 3.0)
+            m1 = np.clip(np.nan_to_num(w / (dX * kV[k + 1]), nan=1.0, posinf=3.0), 0.0, 3.0)
         th2 = th * th
         th3 = th2 * th
-        x = -1.0 + 2.0 * ((3 * th2 - 2 * th3) + m0 * (th3 - 2 * th2 + th) + m1 * (th3 - th2))
+        x = X0 + dX * ((3 * th2 - 2 * th3) + m0 * (th3 - 2 * th2 + th) + m1 * (th3 - th2))
         np.clip(x, -1.0, 1.0, out=x)
         x = self._newton(p, r, x)
         a, b = self._pa[p], self._pb[p]
@@ -396,14 +414,17 @@ class _Window:
         lo = np.full(len(x), -1.0)
         hi = np.full(len(x), 1.0)
         idx = np.arange(len(x))
-        F = self._fT[:, p]                                    # (N+2, k)
+        # np.take along axis 1 keeps rows contiguous (a fancy index [:, p] returns them strided, which
+        # makes every Clenshaw step several times slower).
+        F = np.take(self._fT, p, axis=1)                      # (N+2, k)
         tol, a = self._ptol[p], self._pa[p]
         half = 0.5 * (self._pb[p] - a)
-        dc = self._dc[:, self._lseg[p]]                       # (3, k, d)
-        # Two cheap steps on the series truncated to degree 12 (its root is within ~1e-7 of F's, the
-        # coefficients decaying geometrically), then full steps, bracketed, until F itself is met.
+        dc = np.take(self._dc, self._lseg[p], axis=1)         # (3, k, d)
+        # From the knot guess (typically within 1e-5, rarely 1e-3) one cheap step on the series truncated
+        # to degree 12 (its root is within ~1e-7 of F's, the coefficients decaying geometrically), then
+        # full steps, bracketed, until F itself is met (one for almost every sample).
         head = F[:_TRUNCATED]
-        for _ in range(2):
+        for _ in range(_CHEAP_STEPS):
             ti = (a + half * (x + 1.0))[:, None]
             D = (dc[2] * ti + dc[1]) * ti + dc[0]
             v = np.sqrt(np.einsum("ij,ij->i", D, D)) * half
@@ -413,7 +434,7 @@ class _Window:
         for _ in range(max_iter):
             whole = len(idx) == len(x)
             xi = x[idx]
-            f = _clenshaw_rows(F if whole else F[:, idx], xi) - r[idx]
+            f = _clenshaw_rows(F if whole else np.take(F, idx, axis=1), xi) - r[idx]
             active = np.abs(f) > tol[idx]
             if not active.any():
                 break
@@ -423,7 +444,7 @@ class _Window:
             hi[idx] = np.where(below, hi[idx], xi)
             hh = half[idx]
             ti = (a[idx] + hh * (xi + 1.0))[:, None]
-            d = dc[:, idx]
+            d = np.take(dc, idx, axis=1)
             D = (d[2] * ti + d[1]) * ti + d[0]
             D2 = 2.0 * d[2] * ti + d[1]
             speed = np.sqrt(np.einsum("ij,ij->i", D, D))
