@@ -6,15 +6,18 @@ This module does it numerically, vectorized over all segments and all samples.
 
 * **Lengths.** The speed of segment ``i`` in its local parameter is ``v(t) = |C'(t)|``, with
   ``C'(t) = c₁ + 2c₂t + 3c₃t²`` from the power-basis coefficients of the Bézier form (Eq. 2).
-  Every segment is cut into *panels*; on each, v is interpolated at 25 Chebyshev nodes and the panel is
-  halved until the last coefficients fall below 1e-12 of the first (or the rounding level of v). The
-  series' exact integral is the arc length on the panel (:class:`ArcLength`).
+  Every segment is cut into *panels*; on each, v is interpolated at the 41 Gauss–Legendre nodes (a
+  Chebyshev series of degree 40) and the panel is halved until the last coefficients fall below 1e-11
+  of the first (or the rounding level of v). The series' exact integral is the arc length on the panel:
+  at Gauss nodes it equals the Gauss rule, whose error is about the *square* of that tail, so lengths
+  are at the rounding level; the tail bounds the error of the integral *inside* the panel, which only
+  the inverse uses (:class:`ArcLength`).
 * **Cumulative lengths** over 10⁶ segments: ``np.cumsum`` is sequential, so the rounding error of every
   addition is recovered exactly by TwoSum and summed separately (a vectorized compensated prefix sum);
   prefix sums are kept as an unevaluated pair ``hi + lo`` with error ≈ n·ε²·total.
 * **Inverse** ``s → (segment, t)``: the panel holding ``s`` is found by binary search, then the panel's
-  polynomial ``F(t) = r`` is solved by Newton's method from a monotone cubic Hermite guess, bracketed by
-  bisection; ``F`` is non-decreasing (``v ≥ 0``), so the bracket is always valid. At α ≠ ½ a cusp can
+  polynomial ``F(t) = r`` is solved by Newton's method from a piecewise monotone cubic guess (8 knots
+  per panel), bracketed by bisection; ``F`` is non-decreasing (``v ≥ 0``), so the bracket is always valid. At α ≠ ½ a cusp can
   make ``v`` vanish (Theorem 1): a step that leaves the bracket or is not finite becomes a bisection, and
   iterations are capped, so there is no hang and no NaN.
 * **Sampling:** :func:`sample_step`, :func:`sample_count`, :func:`sample_tolerance`.
@@ -71,17 +74,18 @@ def _derivative_coefficients(curve: Curve) -> np.ndarray:
     return np.stack([c1, 2.0 * c2, 3.0 * c3])
 
 
-# --- Chebyshev machinery (degree _N on [−1, 1], first-kind nodes) ---------------------------------
-_N = 24
-_NODES = np.cos(np.pi * (2 * np.arange(_N + 1) + 1) / (2 * (_N + 1)))[::-1]     # ascending
+# --- Chebyshev machinery (degree _N on [−1, 1], interpolation at the Gauss–Legendre nodes) --------
+_N = 40
+_NODES = np.polynomial.legendre.leggauss(_N + 1)[0]                              # ascending
 _TO_COEF = np.linalg.inv(np.polynomial.chebyshev.chebvander(_NODES, _N)).T       # values @ → coefs
 _INTEGRATE = np.array([np.polynomial.chebyshev.chebint(np.eye(_N + 1)[k], lbnd=-1)
                        for k in range(_N + 1)])                                  # (N+1, N+2)
 _SIGNS = (-1.0) ** np.arange(_N + 1)
-_TRUNCATED = 13                        # coefficients of F used for the first, cheap Newton steps                                             # T_k(−1)
+_TRUNCATED = 21                        # coefficients of F used for the first, cheap Newton step
 _CHEAP_STEPS = 1                       # Newton steps on the truncated series
+_START = 1                             # initial panels per segment (halved from there)
 _MAX_SPLITS = 48                       # a panel narrower than 2^-48 of a segment is accepted as it is
-_TAIL = 1e-12                          # relative size of the last Chebyshev coefficients of the speed
+_TAIL = 1e-11                          # relative size of the last Chebyshev coefficients of the speed
 
 
 def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -134,8 +138,10 @@ def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     ``noise`` (the rounding level ε·Σ|dₖ| of the vector form) would then not hold. A cap on the panel
     count (64 per segment) makes sure no input can make the halving explode.
     """
-    local = np.arange(len(seg))
-    a, b = np.zeros(len(seg)), np.ones(len(seg))
+    k = np.arange(_START)
+    local = np.repeat(np.arange(len(seg)), _START)          # every segment starts as _START panels
+    a = np.tile(k / _START, len(seg))
+    b = np.tile((k + 1) / _START, len(seg))
     out = []
     cap = 64 * len(seg)
     for depth in range(_MAX_SPLITS + 1):
@@ -161,12 +167,14 @@ class ArcLength:
     :meth:`locate` maps arc lengths to (segment, local t); :meth:`points` evaluates there.
 
     How (paper §7.2, numerically): every segment is cut into *panels* [a, b] of its local parameter. On
-    each panel the speed ``v(t) = |C'(t)|`` (in vector form, see :func:`_panels`) is interpolated at 25
-    Chebyshev nodes; the panel is accepted when its last coefficients are below 1e-12 of the first (or at
-    the rounding level of the speed), otherwise it is halved — only the unresolved panels, all at once.
-    The interpolant's Chebyshev integral is the arc length ``F`` on the panel, exact to that level, so
-    lengths need no further quadrature. The inverse solves ``F(t) = r`` per sample by Newton's method
-    on that polynomial (F' = v), from a monotone cubic guess, bracketed by bisection; at α ≠ ½ the speed
+    each panel the speed ``v(t) = |C'(t)|`` (in vector form, see :func:`_panels`) is interpolated at the
+    41 Gauss–Legendre nodes; the panel is accepted when its last Chebyshev coefficients are below 1e-11
+    of the first (or at the rounding level of the speed), otherwise it is halved — only the unresolved
+    panels, all at once. The interpolant's Chebyshev integral is the arc length ``F`` on the panel; its
+    total equals the Gauss rule (error ≈ tail², so the lengths that are summed over 10⁶ segments are at
+    the rounding level), and inside the panel it is within a few times the tail of the panel length,
+    well below 1e-9 of a step. The inverse solves ``F(t) = r`` per sample by Newton's method
+    on that polynomial (F' = v), from a piecewise monotone cubic guess, bracketed by bisection; at α ≠ ½ the speed
     may vanish (Theorem 1): steps that leave the bracket become bisections, iterations are capped, and
     panels stop halving at 2^-48 and at the noise floor, so there is no hang and no NaN.
 
