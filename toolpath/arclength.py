@@ -76,11 +76,27 @@ def _derivative_coefficients(curve: Curve) -> np.ndarray:
 
 # --- Chebyshev machinery (degree _N on [−1, 1], interpolation at the Gauss–Legendre nodes) --------
 _N = 40
-_NODES = np.polynomial.legendre.leggauss(_N + 1)[0]                              # ascending
+# The non-negative Gauss–Legendre nodes of degree 41 and their weights, computed with mpmath at 40 digits
+# (Newton on P₄₁) and rounded: numpy's leggauss weights are off by up to 1e-12 (relative), and even a
+# 1e-15 pattern in the weights biases every segment length alike, which 10⁶ segments add up.
+_GL_X = np.array([
+    0.0, 0.075623258989163, 0.15081335486399217, 0.22513960563342278, 0.2981762773418249,
+    0.36950502264048146, 0.43871727705140706, 0.5054165991994061, 0.5692209416102159,
+    0.6297648390721963, 0.6867015020349513, 0.7397048030699261, 0.7884711450474093,
+    0.8327212004013613, 0.8722015116924414, 0.9066859447581012, 0.9359769874978539,
+    0.9599068917303463, 0.9783386735610834, 0.9911671096990163, 0.9983215885747715])
+_GL_W = np.array([
+    0.07569553564729838, 0.07547874709271582, 0.07482962317622155, 0.07375188202722346,
+    0.07225169686102308, 0.07033766062081749, 0.06802073676087676, 0.06531419645352741,
+    0.06223354258096632, 0.05879642094987195, 0.05502251924257874, 0.05093345429461749,
+    0.04655264836901434, 0.04190519519590969, 0.03701771670350799, 0.03191821173169928,
+    0.026635899207110444, 0.021201063368779555, 0.01564493840781859, 0.009999938773905946,
+    0.0043061403581648875])
+_NODES = np.concatenate([-_GL_X[:0:-1], _GL_X])                                 # ascending
+_WEIGHTS = np.concatenate([_GL_W[:0:-1], _GL_W])                                 # values → ∫ (Gauss)
 _TO_COEF = np.linalg.inv(np.polynomial.chebyshev.chebvander(_NODES, _N)).T       # values @ → coefs
 _INTEGRATE = np.array([np.polynomial.chebyshev.chebint(np.eye(_N + 1)[k], lbnd=-1)
                        for k in range(_N + 1)])                                  # (N+1, N+2)
-_SIGNS = (-1.0) ** np.arange(_N + 1)
 _TRUNCATED = 21                        # coefficients of F used for the first, cheap Newton step
 _CHEAP_STEPS = 1                       # Newton steps on the truncated series
 _START = 1                             # initial panels per segment (halved from there)
@@ -102,6 +118,13 @@ _KNOTS = 8                             # sub-intervals per panel of the piecewis
 _KX = -np.cos(np.pi * np.arange(_KNOTS + 1) / _KNOTS)                            # −1 … 1 (Chebyshev)
 _KX[0], _KX[-1] = -1.0, 1.0
 _KT = np.polynomial.chebyshev.chebvander(_KX, _N + 1).T                          # (N+2, K+1)
+_TEST = np.ascontiguousarray(_TO_COEF[:, [0, _N - 1, _N]])                      # values → c₀, tail
+_VALUES_TO_F = _TO_COEF @ _INTEGRATE                                              # values → F series
+# F(1) = Σ coefficients must be the Gauss rule exactly: the rounding of the inverse Vandermonde is moved
+# into T₀ and T₁ (half each keeps F(−1) = 0).
+_VALUES_TO_F[:, :2] += 0.5 * (_WEIGHTS - _VALUES_TO_F.sum(axis=1))[:, None]
+_VALUES_TO_KF = _VALUES_TO_F @ _KT                                                # values → F(knots)
+_VALUES_TO_KV = _TO_COEF @ _KT[:_N + 1]                                           # values → v(knots)
 _BUILD_CHUNK = 1024                    # segments per block of panel building (temporaries stay small)
 
 
@@ -131,7 +154,7 @@ def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray
 
 def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     """Adaptive panels of the segments ``seg`` (derivative coefficients (3, k, d), noise (k,)): list of
-    accepted (segment, a, b, speed coefficients) groups, halving unresolved panels level by level.
+    accepted (segment, a, b, speeds at the nodes) groups, halving unresolved panels level by level.
 
     The speed is evaluated in vector form, |d₀ + d₁t + d₂t²|, not as √ of the quartic |C'|²: the quartic
     loses half the digits where the speed nearly vanishes (a cusp at α ≠ ½), and the noise floor
@@ -145,11 +168,12 @@ def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     out = []
     cap = 64 * len(seg)
     for depth in range(_MAX_SPLITS + 1):
-        coef = _node_speeds(dc, local, a, b) @ _TO_COEF                      # speed series in x
-        ok = np.abs(coef[:, -2:]).max(axis=1) <= _TAIL * np.abs(coef[:, 0]) + noise[local]
+        v = _node_speeds(dc, local, a, b)
+        coef = v @ _TEST                                    # the speed series' c₀, c_{N−1}, c_N
+        ok = np.abs(coef[:, 1:]).max(axis=1) <= _TAIL * np.abs(coef[:, 0]) + noise[local]
         if depth == _MAX_SPLITS or 2 * len(local) > cap:
             ok[:] = True
-        out.append((seg[local[ok]], a[ok], b[ok], coef[ok]))
+        out.append((seg[local[ok]], a[ok], b[ok], v[ok]))
         if ok.all():
             break
         bad = ~ok
@@ -353,21 +377,30 @@ class _Window:
         for start in range(0, m, _BUILD_CHUNK):
             seg = np.arange(start, min(m, start + _BUILD_CHUNK))
             keep.extend(_panels(dc[:, start:start + _BUILD_CHUNK], noise[seg], seg))
-        seg, a, b, coef = (np.concatenate(x) for x in zip(*keep))
+        seg, a, b, vals = (np.concatenate(x) for x in zip(*keep))
         order = np.lexsort((a, seg))
         self._lseg, self._pa, self._pb = seg[order], a[order], b[order]
         self._pseg = self._lseg + offset
-        half = 0.5 * (self._pb - self._pa)
-        vcoef = coef[order] * half[:, None]                  # dF/dx, x in [−1, 1]
-        fcoef = vcoef @ _INTEGRATE                           # F(x) = arc length from a
-        self._plen = fcoef.sum(axis=1)                       # F(1): T_k(1) = 1
-        self._fT = np.ascontiguousarray(fcoef.T)             # (N+2, panels): gathers by column
+        self._half = half = 0.5 * (self._pb - self._pa)
+        vals = vals[order]
+        vals *= half[:, None]                                # dF/dx at the nodes, x in [−1, 1]
+        # F(x) = arc length from a, as a Chebyshev series by rows (N+2, panels): gathers by column.
+        self._fT = _VALUES_TO_F.T @ vals.T
+        self._plen = vals @ _WEIGHTS                         # F(1): the Gauss–Legendre rule
         # F and dF/dx at the knots _KX of every panel, for the piecewise cubic guess of the inverse;
         # _kstart: window-relative arc length where each sub-interval starts (a sorted fine grid).
-        self._kF = fcoef @ _KT                               # (panels, K+1)
-        self._kV = vcoef @ _KT[:_N + 1]
+        self._kF = vals @ _VALUES_TO_KF                      # (panels, K+1)
+        self._kV = vals @ _VALUES_TO_KV
         self._dc = dc
         self._ptol = 1e-12 * self._plen + noise[self._lseg] * half + 1e-300
+        # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
+        # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
+        d1, d2 = dc[1, self._lseg], dc[2, self._lseg]
+        ca = d1 + 2.0 * self._pa[:, None] * d2
+        cb = d1 + 2.0 * self._pb[:, None] * d2
+        self._pcurv = np.maximum(np.einsum("ij,ij->i", ca, ca), np.einsum("ij,ij->i", cb, cb))
+        np.sqrt(self._pcurv, out=self._pcurv)
+        self._pcurv *= half * half
         self._phi, self._plo = compensated_cumsum(self._plen)
         self._kstart = (self._phi[:-1, None] + self._kF[:, :-1]).ravel()
         first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
@@ -418,58 +451,75 @@ class _Window:
 
     def _newton(self, p, r, x, max_iter: int = 60):
         """Solve F_p(x) = r on [−1, 1] (F non-decreasing): Newton with F' = |C'|·(b − a)/2, kept inside
-        the bracket; only the samples not yet converged iterate."""
-        lo = np.full(len(x), -1.0)
-        hi = np.full(len(x), 1.0)
-        idx = np.arange(len(x))
+        the bracket. The first two steps run on all samples at once (no index bookkeeping); only the
+        few samples not final after them iterate on."""
         # np.take along axis 1 keeps rows contiguous (a fancy index [:, p] returns them strided, which
         # makes every Clenshaw step several times slower).
         F = np.take(self._fT, p, axis=1)                      # (N+2, k)
-        tol, a = self._ptol[p], self._pa[p]
-        half = 0.5 * (self._pb[p] - a)
+        tol, a, half, curv = self._ptol[p], self._pa[p], self._half[p], self._pcurv[p]
         dc = np.take(self._dc, self._lseg[p], axis=1)         # (3, k, d)
+
+        def speed(d, ti):
+            D = d[2] * ti
+            D += d[1]
+            D *= ti
+            D += d[0]
+            return np.sqrt(np.einsum("ij,ij->i", D, D))
+
         # From the knot guess (typically within 1e-5, rarely 1e-3) one cheap step on the series truncated
-        # to degree 12 (its root is within ~1e-7 of F's, the coefficients decaying geometrically), then
-        # full steps, bracketed, until F itself is met (one for almost every sample).
+        # to half its degree (its root is within ~1e-7 of F's, the coefficients decaying geometrically),
+        # then full steps, bracketed, until F itself is met (one for almost every sample).
         head = F[:_TRUNCATED]
-        for _ in range(_CHEAP_STEPS):
-            ti = (a + half * (x + 1.0))[:, None]
-            D = (dc[2] * ti + dc[1]) * ti + dc[0]
-            v = np.sqrt(np.einsum("ij,ij->i", D, D)) * half
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for _ in range(_CHEAP_STEPS):
+                v = speed(dc, (a + half * (x + 1.0))[:, None]) * half
                 xn = x - (_clenshaw_rows(head, x) - r) / v
-            x = np.clip(np.where(np.isfinite(xn), xn, x), -1.0, 1.0)
+                x = np.clip(np.where(np.isfinite(xn), xn, x), -1.0, 1.0)
+            # First full step on all samples. After a Newton step the residual is at most ½·max|F''|·dx²
+            # (curv bounds |F''| on the panel): when curv·dx² (a factor 2 of safety) is below the
+            # tolerance, the step is final (no re-check).
+            f = _clenshaw_rows(F, x) - r
+            met = np.abs(f) <= tol
+            below = f < 0
+            lo = np.where(below, x, -1.0)
+            hi = np.where(below, 1.0, x)
+            dx = f / (speed(dc, (a + half * (x + 1.0))[:, None]) * half)
+            raw = x - dx
+            xn = np.clip(raw, -1.0, 1.0)                      # F(−1) = 0 ≤ r ≤ F(1): ends are valid
+            inside = np.isfinite(xn) & (xn >= lo) & (xn <= hi)
+            final = met | (inside & (xn == raw) & (dx * dx * curv <= tol))
+            x = np.where(inside, xn, np.where(met, x, 0.5 * (lo + hi)))
+        idx = np.flatnonzero(~final)
+        if not len(idx):
+            return x
+        # The rest (near cusps, or a poor guess): the general bracketed loop on those samples only.
+        F, r, tol, a, half, curv = np.take(F, idx, axis=1), r[idx], tol[idx], a[idx], half[idx], curv[idx]
+        dc, lo, hi = np.take(dc, idx, axis=1), lo[idx], hi[idx]
+        xs = x[idx]
+        act = np.arange(len(idx))
         for _ in range(max_iter):
-            whole = len(idx) == len(x)
-            xi = x[idx]
-            f = _clenshaw_rows(F if whole else np.take(F, idx, axis=1), xi) - r[idx]
-            active = np.abs(f) > tol[idx]
+            xi = xs[act]
+            f = _clenshaw_rows(np.take(F, act, axis=1), xi) - r[act]
+            active = np.abs(f) > tol[act]
             if not active.any():
                 break
-            idx, xi, f = idx[active], xi[active], f[active]
+            act, xi, f = act[active], xi[active], f[active]
             below = f < 0
-            lo[idx] = np.where(below, xi, lo[idx])
-            hi[idx] = np.where(below, hi[idx], xi)
-            hh = half[idx]
-            ti = (a[idx] + hh * (xi + 1.0))[:, None]
-            d = np.take(dc, idx, axis=1)
-            D = (d[2] * ti + d[1]) * ti + d[0]
-            D2 = 2.0 * d[2] * ti + d[1]
-            speed = np.sqrt(np.einsum("ij,ij->i", D, D))
-            v = speed * hh                                        # F'(x)
+            lo[act] = np.where(below, xi, lo[act])
+            hi[act] = np.where(below, hi[act], xi)
+            hh = half[act]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                dx = f / v
-                xn = xi - dx
-                # After a Newton step the residual is about ½·F''·dx², |F''| ≤ |C''|·half²: when that
-                # (with a factor 2 of safety) is below the tolerance, the step is final (no re-check).
-                final = np.abs(dx) * np.abs(dx) * np.sqrt(np.einsum("ij,ij->i", D2, D2)) * hh * hh \
-                    <= tol[idx]
-            inside = np.isfinite(xn) & (xn >= lo[idx]) & (xn <= hi[idx])
-            x[idx] = np.where(inside, xn, 0.5 * (lo[idx] + hi[idx]))
-            narrow = ((hi[idx] - lo[idx]) <= 4 * _EPS) | (inside & final)
-            idx = idx[~narrow]
-            if not len(idx):
+                dx = f / (speed(np.take(dc, act, axis=1), (a[act] + hh * (xi + 1.0))[:, None]) * hh)
+                raw = xi - dx
+                xn = np.clip(raw, -1.0, 1.0)
+                final = (xn == raw) & (dx * dx * curv[act] <= tol[act])
+            inside = np.isfinite(xn) & (xn >= lo[act]) & (xn <= hi[act])
+            xs[act] = np.where(inside, xn, 0.5 * (lo[act] + hi[act]))
+            narrow = ((hi[act] - lo[act]) <= 4 * _EPS) | (inside & final)
+            act = act[~narrow]
+            if not len(act):
                 break
+        x[idx] = xs
         return x
 
 
