@@ -6,6 +6,8 @@ Bernstein form, integrated by adaptive quadrature on pieces, and inverted by bre
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -118,6 +120,58 @@ def test_cusps_at_other_alpha_give_finite_answers(alpha):
     pts, _ = sample_step(c, arc.total / 97, arc)
     assert np.isfinite(pts).all() and len(pts) >= 98
     assert np.isfinite(sample_tolerance(c, 1e-4)[0]).all()
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.2, 1.0])
+def test_exact_cusps_are_sampled_at_exact_arc_lengths(alpha):
+    # Collinear back-and-forth waypoints: the speed of a uniform, chordal or α = 0.2 segment vanishes
+    # at an interior point (a true cusp, |C'| has a kink there, Theorem 1). Panels halve down to the
+    # kink; lengths and every sample must still be exact, in finite time and without NaN.
+    P = np.array([[0, 0], [2, 0], [1, 0], [3, 0], [3, 1]], float)
+    c = Curve(P, alpha)
+    arc = ArcLength(c)
+    ref = np.array([ref_length(B, pieces=64) for B in c.bezier])
+    np.testing.assert_allclose(arc.segment_lengths, ref, rtol=1e-12)
+    cum = np.concatenate([[0.0], np.cumsum(ref)])
+    S = cum[-1] / 203.3
+    pts, _ = sample_step(c, S, arc)
+    assert np.isfinite(pts).all() and len(pts) == int(np.floor(cum[-1] / S)) + 2
+    for k in range(0, len(pts) - 1, 3):
+        assert np.linalg.norm(pts[k] - ref_point_at(c, cum, k * S)) <= 1e-9 * S
+
+
+def test_streamed_walk_lengths_unbiased_and_samples_exact():
+    """The guarantee over 10⁶ segments rests on segment lengths without a systematic error: a bias b
+    per segment adds up to b·n·L. Against quad on 8 pieces per segment (unbiased to ~1e-17) the mean
+    relative error must stay below 1e-16 (the former Chebyshev rule had +5e-16); samples streamed over
+    small windows, near the end and at random, lie within 1e-9·S of the exact points."""
+    P = random_walk(2000, 3, ratio=100.0, seed=23)
+    c = Curve(P, 0.5)
+    # The reference speed from the power basis of the edge-relative Bézier form (Curve._coef): the control
+    # points themselves, far from the origin, carry absolute rounding that reaches 1e-13 of a short edge.
+    _, c1, c2, c3 = c._coef
+
+    def length(i, a, b):
+        return quad(lambda t: np.linalg.norm(c1[i] + 2 * c2[i] * t + 3 * c3[i] * t * t), a, b,
+                    epsabs=0, epsrel=1e-13, limit=200)[0]
+
+    edges = np.linspace(0, 1, 9)
+    ref = np.array([sum(length(i, a, b) for a, b in zip(edges[:-1], edges[1:])) for i in range(c.n_segments)])
+    arc = ArcLength(c, window=256)
+    rel = (arc.segment_lengths - ref) / ref
+    assert np.abs(rel).max() <= 2e-15 and abs(rel.mean()) <= 1e-16
+    cum = np.array([math.fsum(ref[:i]) for i in range(len(ref) + 1)])      # cumsum would lose 1e-10·S
+    S = cum[-1] / 20011.3
+    pts, last = sample_step(c, S, arc)
+    K = int(np.floor(cum[-1] / S))
+    assert len(pts) == K + 2 and abs(last - (cum[-1] - K * S)) <= 1e-9 * S
+    picks = np.concatenate([np.arange(K - 40, K + 1), np.random.default_rng(6).integers(0, K, 40)])
+    for k in picks:
+        i = min(int(np.searchsorted(cum, k * S, side="right")) - 1, c.n_segments - 1)
+        r = k * S - cum[i]
+        t = brentq(lambda x: length(i, 0.0, x) - r, 0.0, 1.0, xtol=1e-15, rtol=1e-15)
+        exact = ((c._coef[3][i] * t + c2[i]) * t + c1[i]) * t + c._coef[0][i]
+        assert np.linalg.norm(pts[k] - exact) <= 1e-9 * S
 
 
 def dense_distance(curve, V, per_segment=4000):
