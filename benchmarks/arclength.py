@@ -212,8 +212,9 @@ def end_to_end(baseline=None):
             base.append(run([trivial, src, os.path.join(d, "b.csv"), str(rows)], str(ROOT)))
     print()
     for name, _ in trees:
+        t = min(ours[name])
         print(f"end to end ({name}), 100k waypoints -> {rows} points: toolpath smooth --step "
-              f"{min(ours[name]):.2f} s, trivial pipeline {min(base):.2f} s, ratio {min(ours[name]) / min(base):.2f}")
+              f"{t:.2f} s, trivial pipeline {min(base):.2f} s, ratio {t / min(base):.2f}")
 
 
 if __name__ == "__main__":
