@@ -132,23 +132,26 @@ _POWERS = np.vander(_NODES, 3, increasing=True).T                               
 
 
 def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """|C'| at the Chebyshev nodes of the panels [a, b] of segments ``local``: shape (P, N+1).
+    """|C'| at the nodes of the panels [a, b] of segments ``local``: shape (P, N+1). ``dc`` holds the
+    derivative coefficients coordinate-major, (3, dim, k).
 
     The derivative is re-expanded about each panel's midpoint c, ``C'(c + h·x) = e₀ + e₁x + e₂x²``
     (``e₀ = C'(c)``, ``e₁ = h·C''(c)``, ``e₂ = h²d₂``), so the values at all nodes of all panels are one
-    matrix product (P·dim, 3) @ (3, N+1); the vector form is kept (no √ of a quartic).
+    matrix product (dim·P, 3) @ (3, N+1); the vector form is kept (no √ of a quartic).
     """
-    d0, d1, d2 = dc[0, local], dc[1, local], dc[2, local]          # (P, dim)
-    c = (0.5 * (a + b))[:, None]
-    h = (0.5 * (b - a))[:, None]
-    E = np.empty(d0.shape + (3,))
-    E[..., 2] = d2 * (h * h)
-    g = d2 * c
-    E[..., 1] = (d1 + 2.0 * g) * h
-    E[..., 0] = (g + d1) * c + d0
-    D = (E.reshape(-1, 3) @ _POWERS).reshape(d0.shape + (_N + 1,))  # (P, dim, N+1)
-    D *= D
-    v = D.sum(axis=1)
+    d = np.take(dc, local, axis=2)                                    # (3, dim, P)
+    c = 0.5 * (a + b)
+    h = 0.5 * (b - a)
+    dim = d.shape[1]
+    E = np.empty((dim, len(local), 3))
+    E[..., 2] = d[2] * (h * h)
+    g = d[2] * c
+    E[..., 1] = (d[1] + 2.0 * g) * h
+    E[..., 0] = (g + d[1]) * c + d[0]
+    D = (E.reshape(-1, 3) @ _POWERS).reshape(dim, len(local), _N + 1)  # coordinate-major
+    v = D[0] * D[0]
+    for k in range(1, dim):
+        v += D[k] * D[k]
     return np.sqrt(v, out=v)
 
 
@@ -217,9 +220,10 @@ class ArcLength:
 
     def __init__(self, curve: Curve, window: int = 4096):
         self.curve = curve
-        self._dc = _derivative_coefficients(curve)                              # (3, m, d)
+        dc = _derivative_coefficients(curve)                                    # (3, m, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
-        self._noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", self._dc, self._dc)).sum(axis=0)
+        self._noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
+        self._dc = np.ascontiguousarray(dc.transpose(0, 2, 1))                  # (3, d, m)
         self._window = window
         self._starts = np.arange(0, curve.n_segments, window)
         self._single = None
@@ -319,7 +323,7 @@ class ArcLength:
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
-        return _Window(self._dc[:, start:stop], self._noise[start:stop],
+        return _Window(self._dc[:, :, start:stop], self._noise[start:stop],
                        start)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
@@ -379,12 +383,12 @@ class _Window:
     """Panels of a run of segments: their lengths, and the inverse for samples that fall in them."""
 
     def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int):
-        m = dc.shape[1]
+        m = dc.shape[2]                                      # dc: (3, dim, m), coordinate-major
         self.stop = offset + m
         keep = []
         for start in range(0, m, _BUILD_CHUNK):
             seg = np.arange(start, min(m, start + _BUILD_CHUNK))
-            keep.extend(_panels(dc[:, start:start + _BUILD_CHUNK], noise[seg], seg))
+            keep.extend(_panels(dc[:, :, start:start + _BUILD_CHUNK], noise[seg], seg))
         seg, a, b, vals = (np.concatenate(x) for x in zip(*keep))
         order = np.lexsort((a, seg))
         self._lseg, self._pa, self._pb = seg[order], a[order], b[order]
@@ -403,10 +407,10 @@ class _Window:
         self._ptol = 1e-12 * self._plen + noise[self._lseg] * half + 1e-300
         # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
         # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
-        d1, d2 = dc[1, self._lseg], dc[2, self._lseg]
-        ca = d1 + 2.0 * self._pa[:, None] * d2
-        cb = d1 + 2.0 * self._pb[:, None] * d2
-        self._pcurv = np.maximum(np.einsum("ij,ij->i", ca, ca), np.einsum("ij,ij->i", cb, cb))
+        d1, d2 = np.take(dc[1], self._lseg, axis=1), np.take(dc[2], self._lseg, axis=1)  # (dim, P)
+        ca = d1 + 2.0 * self._pa * d2
+        cb = d1 + 2.0 * self._pb * d2
+        self._pcurv = np.maximum(np.einsum("ij,ij->j", ca, ca), np.einsum("ij,ij->j", cb, cb))
         np.sqrt(self._pcurv, out=self._pcurv)
         self._pcurv *= half * half
         self._phi, self._plo = compensated_cumsum(self._plen)
@@ -465,14 +469,17 @@ class _Window:
         # makes every Clenshaw step several times slower).
         F = np.take(self._fT, p, axis=1)                      # (N+2, k)
         tol, a, half, curv = self._ptol[p], self._pa[p], self._half[p], self._pcurv[p]
-        dc = np.take(self._dc, self._lseg[p], axis=1)         # (3, k, d)
+        dc = np.take(self._dc, self._lseg[p], axis=2)         # (3, d, k)
 
-        def speed(d, ti):
+        def speed(d, ti):                                     # |C'(t)|, d: (3, dim, k)
             D = d[2] * ti
             D += d[1]
             D *= ti
             D += d[0]
-            return np.sqrt(np.einsum("ij,ij->i", D, D))
+            v = D[0] * D[0]
+            for k in range(1, len(D)):
+                v += D[k] * D[k]
+            return np.sqrt(v, out=v)
 
         # From the knot guess (typically within 1e-5, rarely 1e-3) one cheap step on the series truncated
         # to half its degree (its root is within ~1e-7 of F's, the coefficients decaying geometrically),
@@ -480,7 +487,7 @@ class _Window:
         head = F[:_TRUNCATED]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for _ in range(_CHEAP_STEPS):
-                v = speed(dc, (a + half * (x + 1.0))[:, None]) * half
+                v = speed(dc, a + half * (x + 1.0)) * half
                 xn = x - (_clenshaw_rows(head, x) - r) / v
                 x = np.clip(np.where(np.isfinite(xn), xn, x), -1.0, 1.0)
             # First full step on all samples. After a Newton step the residual is at most ½·max|F''|·dx²
@@ -491,7 +498,7 @@ class _Window:
             below = f < 0
             lo = np.where(below, x, -1.0)
             hi = np.where(below, 1.0, x)
-            dx = f / (speed(dc, (a + half * (x + 1.0))[:, None]) * half)
+            dx = f / (speed(dc, a + half * (x + 1.0)) * half)
             raw = x - dx
             xn = np.clip(raw, -1.0, 1.0)                      # F(−1) = 0 ≤ r ≤ F(1): ends are valid
             inside = np.isfinite(xn) & (xn >= lo) & (xn <= hi)
@@ -502,7 +509,7 @@ class _Window:
             return x
         # The rest (near cusps, or a poor guess): the general bracketed loop on those samples only.
         F, r, tol, a, half, curv = np.take(F, idx, axis=1), r[idx], tol[idx], a[idx], half[idx], curv[idx]
-        dc, lo, hi = np.take(dc, idx, axis=1), lo[idx], hi[idx]
+        dc, lo, hi = np.take(dc, idx, axis=2), lo[idx], hi[idx]
         xs = x[idx]
         act = np.arange(len(idx))
         for _ in range(max_iter):
@@ -517,7 +524,7 @@ class _Window:
             hi[act] = np.where(below, hi[act], xi)
             hh = half[act]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                dx = f / (speed(np.take(dc, act, axis=1), (a[act] + hh * (xi + 1.0))[:, None]) * hh)
+                dx = f / (speed(np.take(dc, act, axis=2), a[act] + hh * (xi + 1.0)) * hh)
                 raw = xi - dx
                 xn = np.clip(raw, -1.0, 1.0)
                 final = (xn == raw) & (dx * dx * curv[act] <= tol[act])
