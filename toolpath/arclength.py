@@ -396,15 +396,34 @@ class _Window:
         self._half = half = 0.5 * (self._pb - self._pa)
         vals = vals[order]
         vals *= half[:, None]                                # dF/dx at the nodes, x in [−1, 1]
+        self._plen = vals @ _WEIGHTS                         # F(1): the Gauss–Legendre rule
+        self._phi, self._plo = compensated_cumsum(self._plen)
+        first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
+        self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
+        self._vals, self._dc, self._noise = vals, dc, noise
+        self._fT = None                                      # the inverse's tables: on first locate
+
+    def _inverse_tables(self) -> None:
+        vals, dc, half = self._vals, self._dc, self._half
         # F(x) = arc length from a, as a Chebyshev series by rows (N+2, panels): gathers by column.
         self._fT = _VALUES_TO_F.T @ vals.T
-        self._plen = vals @ _WEIGHTS                         # F(1): the Gauss–Legendre rule
-        # F and dF/dx at the knots _KX of every panel, for the piecewise cubic guess of the inverse;
-        # _kstart: window-relative arc length where each sub-interval starts (a sorted fine grid).
-        self._kF = vals @ _VALUES_TO_KF                      # (panels, K+1)
-        self._kV = vals @ _VALUES_TO_KV
-        self._dc = dc
-        self._ptol = 1e-12 * self._plen + noise[self._lseg] * half + 1e-300
+        # The piecewise cubic guess of the inverse: on every knot interval [X₀, X₁] of every panel, the
+        # monotone cubic Hermite interpolant of x(σ) through F(Xₖ) with slopes dx/dσ = 1/F'(Xₖ), clipped
+        # to [0, 3·secant] (Fritsch–Carlson), as x = A₀ + A₁θ + A₂θ² + A₃θ³ in θ = (σ − F(X₀))/w.
+        kF = vals @ _VALUES_TO_KF                            # (panels, K+1)
+        kV = vals @ _VALUES_TO_KV
+        w = kF[:, 1:] - kF[:, :-1]
+        dX = np.diff(_KX)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m0 = np.clip(np.nan_to_num(w / (dX * kV[:, :-1]), nan=1.0, posinf=3.0), 0.0, 3.0)
+            m1 = np.clip(np.nan_to_num(w / (dX * kV[:, 1:]), nan=1.0, posinf=3.0), 0.0, 3.0)
+            self._gIW = np.where(w > 0, 1.0 / w, 0.0).ravel()
+        self._gF0 = kF[:, :-1].ravel()
+        self._gA = np.stack([np.broadcast_to(_KX[:-1], w.shape), dX * m0, dX * (3.0 - 2.0 * m0 - m1),
+                             dX * (m0 + m1 - 2.0)]).reshape(4, -1)
+        # _kstart: window-relative arc length where each knot interval starts (a sorted fine grid).
+        self._kstart = (self._phi[:-1, None] + kF[:, :-1]).ravel()
+        self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
         # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
         # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
         d1, d2 = np.take(dc[1], self._lseg, axis=1), np.take(dc[2], self._lseg, axis=1)  # (dim, P)
@@ -413,16 +432,15 @@ class _Window:
         self._pcurv = np.maximum(np.einsum("ij,ij->j", ca, ca), np.einsum("ij,ij->j", cb, cb))
         np.sqrt(self._pcurv, out=self._pcurv)
         self._pcurv *= half * half
-        self._phi, self._plo = compensated_cumsum(self._plen)
-        self._kstart = (self._phi[:-1, None] + self._kF[:, :-1]).ravel()
-        first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
-        self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
+        self._vals = None
 
     @property
     def n_panels(self) -> int:
         return len(self._plen)
 
     def locate(self, s, s_lo):
+        if self._fT is None:
+            self._inverse_tables()
         out_seg = np.empty(len(s), dtype=np.intp)
         out_t = np.empty(len(s))
         for start in range(0, len(s), _CHUNK):
@@ -438,24 +456,20 @@ class _Window:
         r = (s - self._phi[p]) + (s_lo - self._plo[p])
         plen = self._plen[p]
         np.clip(r, 0.0, plen, out=r)
-        # Monotone cubic Hermite guess of x(σ) on the knot interval [X₀, X₁] holding r (found on the fine
-        # grid _kstart): values F(Xₖ), slopes dx/dσ = 1/F'(Xₖ), clipped to [0, 3·secant] (Fritsch–Carlson).
+        # The cubic guess on the knot interval holding r (found on the fine grid _kstart, kept in panel p).
         j = np.searchsorted(self._kstart, s, side="right") - 1
-        j -= p * _KNOTS
-        np.clip(j, 0, _KNOTS - 1, out=j)
-        k = p * (_KNOTS + 1) + j
-        kF, kV = self._kF.ravel(), self._kV.ravel()
-        F0, F1 = kF[k], kF[k + 1]
-        X0, X1 = _KX[j], _KX[j + 1]
-        w = F1 - F0
-        dX = X1 - X0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            th = np.clip(np.where(w > 0, (r - F0) / w, 0.0), 0.0, 1.0)
-            m0 = np.clip(np.nan_to_num(w / (dX * kV[k]), nan=1.0, posinf=3.0), 0.0, 3.0)
-            m1 = np.clip(np.nan_to_num(w / (dX * kV[k + 1]), nan=1.0, posinf=3.0), 0.0, 3.0)
-        th2 = th * th
-        th3 = th2 * th
-        x = X0 + dX * ((3 * th2 - 2 * th3) + m0 * (th3 - 2 * th2 + th) + m1 * (th3 - th2))
+        lo = p * _KNOTS
+        np.clip(j, lo, lo + (_KNOTS - 1), out=j)
+        th = r - self._gF0[j]
+        th *= self._gIW[j]
+        np.clip(th, 0.0, 1.0, out=th)
+        A = np.take(self._gA, j, axis=1)
+        x = A[3] * th
+        x += A[2]
+        x *= th
+        x += A[1]
+        x *= th
+        x += A[0]
         np.clip(x, -1.0, 1.0, out=x)
         x = self._newton(p, r, x)
         a, b = self._pa[p], self._pb[p]
