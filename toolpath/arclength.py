@@ -449,17 +449,17 @@ class _Window:
         return out_seg, out_t
 
     def _locate_block(self, s, s_lo):
-        p = np.searchsorted(self._phi, s, side="right") - 1
-        np.clip(p, 0, self.n_panels - 1, out=p)
+        # The knot interval j holding s on the fine grid _kstart, and with it the panel p = j // K (its
+        # first knot is the panel start; F(−1) ≈ 1e-17·length at most moves a sample at the very boundary
+        # to the neighbouring panel's end, the same point).
+        j = np.searchsorted(self._kstart, s, side="right") - 1
+        np.clip(j, 0, len(self._kstart) - 1, out=j)
+        p = j // _KNOTS
         # Residual inside the panel from the pairs (s, s_lo) and (hi, lo): s − hi is exact (Sterbenz)
         # except near the very start, where s itself is small.
         r = (s - self._phi[p]) + (s_lo - self._plo[p])
-        plen = self._plen[p]
-        np.clip(r, 0.0, plen, out=r)
-        # The cubic guess on the knot interval holding r (found on the fine grid _kstart, kept in panel p).
-        j = np.searchsorted(self._kstart, s, side="right") - 1
-        lo = p * _KNOTS
-        np.clip(j, lo, lo + (_KNOTS - 1), out=j)
+        np.clip(r, 0.0, self._plen[p], out=r)
+        # The cubic guess on that knot interval.
         th = r - self._gF0[j]
         th *= self._gIW[j]
         np.clip(th, 0.0, 1.0, out=th)
