@@ -415,12 +415,20 @@ class _Window:
         w = kF[:, 1:] - kF[:, :-1]
         dX = np.diff(_KX)
         with np.errstate(divide="ignore", invalid="ignore"):
-            m0 = np.clip(np.nan_to_num(w / (dX * kV[:, :-1]), nan=1.0, posinf=3.0), 0.0, 3.0)
-            m1 = np.clip(np.nan_to_num(w / (dX * kV[:, 1:]), nan=1.0, posinf=3.0), 0.0, 3.0)
+            # fmin/fmax: a zero speed (slope +inf) and 0/0 give 3; both are only reached when w = 0,
+            # where θ = 0 anyway.
+            m0 = np.fmax(np.fmin(w / (dX * kV[:, :-1]), 3.0), 0.0)
+            m1 = np.fmax(np.fmin(w / (dX * kV[:, 1:]), 3.0), 0.0)
             self._gIW = np.where(w > 0, 1.0 / w, 0.0).ravel()
         self._gF0 = kF[:, :-1].ravel()
-        self._gA = np.stack([np.broadcast_to(_KX[:-1], w.shape), dX * m0, dX * (3.0 - 2.0 * m0 - m1),
-                             dX * (m0 + m1 - 2.0)]).reshape(4, -1)
+        A = np.empty((4,) + w.shape)
+        A[0] = _KX[:-1]
+        np.multiply(m0, dX, out=A[1])
+        A[2] = 3.0 - 2.0 * m0 - m1
+        A[2] *= dX
+        A[3] = m0 + m1 - 2.0
+        A[3] *= dX
+        self._gA = A.reshape(4, -1)
         # _kstart: window-relative arc length where each knot interval starts (a sorted fine grid).
         self._kstart = (self._phi[:-1, None] + kF[:, :-1]).ravel()
         self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
