@@ -431,6 +431,9 @@ class _Window:
         self._gA = A.reshape(4, -1)
         # _kstart: window-relative arc length where each knot interval starts (a sorted fine grid).
         self._kstart = (self._phi[:-1, None] + kF[:, :-1]).ravel()
+        # F of the series may dip by its (tiny) error where the speed nearly vanishes: keep the grid sorted
+        # for the binary search.
+        np.maximum.accumulate(self._kstart, out=self._kstart)
         self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
         # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
         # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
