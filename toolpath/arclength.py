@@ -623,7 +623,10 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
     rem[on_end] += step
     keep = ~(on_end[piece] & (j == last[piece]))             # that multiple is the endpoint itself
-    pts = np.empty((int(keep.sum()) + 1, curve.dim))
+    n = int(keep.sum())
+    if n == len(keep):
+        keep = slice(None)                                   # the usual case: no compress copies
+    pts = np.empty((n + 1, curve.dim))
     pts[:-1] = curve.segment_eval(seg[keep], t[keep])
     starts = np.flatnonzero(j[keep] == 0)
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
