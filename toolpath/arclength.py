@@ -622,13 +622,15 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     rem = (len_hi - ph) + (len_lo - pl)
     on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
     rem[on_end] += step
-    keep = ~(on_end[piece] & (j == last[piece]))             # that multiple is the endpoint itself
-    n = int(keep.sum())
-    if n == len(keep):
-        keep = slice(None)                                   # the usual case: no compress copies
-    pts = np.empty((n + 1, curve.dim))
-    pts[:-1] = curve.segment_eval(seg[keep], t[keep])
-    starts = np.flatnonzero(j[keep] == 0)
+    # Samples come piece by piece with j = 0, 1, … (step_samples): piece k holds [first, first + count).
+    first = np.cumsum(count) - count
+    if on_end.any():                                         # that last multiple is the endpoint itself
+        drop = (first + count - 1)[on_end]
+        seg, t = np.delete(seg, drop), np.delete(t, drop)
+        first -= np.cumsum(on_end) - on_end
+    pts = np.empty((len(seg) + 1, curve.dim))
+    pts[:-1] = curve.segment_eval(seg, t)
+    starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
     return pts, starts, rem
