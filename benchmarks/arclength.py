@@ -196,9 +196,10 @@ def end_to_end(baseline=None):
             trees.insert(0, (f"baseline {baseline}", export))
 
         def run(args, tree):
+            # cwd outside any tree: `python -m` puts the cwd first on sys.path, ahead of PYTHONPATH.
             env = dict(os.environ, PYTHONPATH=tree)
             t0 = time.perf_counter()
-            subprocess.run([sys.executable, *args], check=True, env=env, capture_output=True)
+            subprocess.run([sys.executable, *args], check=True, env=env, capture_output=True, cwd=d)
             return time.perf_counter() - t0
 
         ours = {name: [] for name, _ in trees}
