@@ -207,7 +207,8 @@ class ArcLength:
     only the unresolved panels, all at once. The interpolant's Chebyshev integral is the arc length
     ``F`` on the panel; its total equals the Gauss rule (error ≈ tail², so the lengths that are summed
     over 10⁶ segments are at the rounding level), and inside the panel it is within a few times the tail
-    of the panel length, well below 1e-9 of a step. The inverse solves ``F(t) = r`` per sample by
+    of the panel length, as is the Newton tolerance (1e-12 of it): below 1e-9 of a step for steps down to
+    about 1/1000 of a segment. The inverse solves ``F(t) = r`` per sample by
     Newton's method on that polynomial (F' = v), from a piecewise monotone cubic guess, bracketed by
     bisection; at α ≠ ½ the speed may vanish (Theorem 1): steps that leave the bracket become
     bisections, iterations are capped, and panels stop splitting at 2^-48 and at the noise floor, so
