@@ -529,7 +529,7 @@ class _Window:
             xn = np.clip(raw, -1.0, 1.0)                      # F(−1) = 0 ≤ r ≤ F(1): ends are valid
             inside = np.isfinite(xn) & (xn >= lo) & (xn <= hi)
             final = met | (inside & (xn == raw) & (dx * dx * curv <= tol))
-            x = np.where(inside, xn, np.where(met, x, 0.5 * (lo + hi)))
+            x = np.where(met, x, np.where(inside, xn, 0.5 * (lo + hi)))    # a met sample stays put
         idx = np.flatnonzero(~final)
         if not len(idx):
             return x
