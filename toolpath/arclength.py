@@ -6,17 +6,20 @@ This module does it numerically, vectorized over all segments and all samples.
 
 * **Lengths.** The speed of segment ``i`` in its local parameter is ``v(t) = |C'(t)|``, with
   ``C'(t) = c₁ + 2c₂t + 3c₃t²`` from the power-basis coefficients of the Bézier form (Eq. 2).
-  Every segment is cut into *panels*; on each, v is interpolated at 25 Chebyshev nodes and the panel is
-  halved until the last coefficients fall below 1e-12 of the first (or the rounding level of v). The
-  series' exact integral is the arc length on the panel (:class:`ArcLength`).
+  Every segment is cut into *panels*; on each, v is interpolated at the 41 Gauss–Legendre nodes (a
+  Chebyshev series of degree 40) and the panel is split until the last coefficients fall below 1e-11
+  of the first (or the rounding level of v). The series' exact integral is the arc length on the panel:
+  at Gauss nodes it equals the Gauss rule, whose error is about the *square* of that tail, so lengths
+  are at the rounding level; the tail bounds the error of the integral *inside* the panel, which only
+  the inverse uses (:class:`ArcLength`).
 * **Cumulative lengths** over 10⁶ segments: ``np.cumsum`` is sequential, so the rounding error of every
   addition is recovered exactly by TwoSum and summed separately (a vectorized compensated prefix sum);
   prefix sums are kept as an unevaluated pair ``hi + lo`` with error ≈ n·ε²·total.
 * **Inverse** ``s → (segment, t)``: the panel holding ``s`` is found by binary search, then the panel's
-  polynomial ``F(t) = r`` is solved by Newton's method from a monotone cubic Hermite guess, bracketed by
-  bisection; ``F`` is non-decreasing (``v ≥ 0``), so the bracket is always valid. At α ≠ ½ a cusp can
-  make ``v`` vanish (Theorem 1): a step that leaves the bracket or is not finite becomes a bisection, and
-  iterations are capped, so there is no hang and no NaN.
+  polynomial ``F(t) = r`` is solved by Newton's method from a piecewise monotone cubic guess (8 knots
+  per panel), bracketed by bisection; ``F`` is non-decreasing (``v ≥ 0``), so the bracket is always
+  valid. At α ≠ ½ a cusp can make ``v`` vanish (Theorem 1): a step that leaves the bracket or is not
+  finite becomes a bisection, and iterations are capped, so there is no hang and no NaN.
 * **Sampling:** :func:`sample_step`, :func:`sample_count`, :func:`sample_tolerance`.
 """
 
@@ -71,16 +74,34 @@ def _derivative_coefficients(coef: np.ndarray) -> np.ndarray:
     return np.stack([c1, 2.0 * c2, 3.0 * c3])
 
 
-# --- Chebyshev machinery (degree _N on [−1, 1], first-kind nodes) ---------------------------------
-_N = 24
-_NODES = np.cos(np.pi * (2 * np.arange(_N + 1) + 1) / (2 * (_N + 1)))[::-1]     # ascending
+# --- Chebyshev machinery (degree _N on [−1, 1], interpolation at the Gauss–Legendre nodes) --------
+_N = 40
+# The non-negative Gauss–Legendre nodes of degree 41 and their weights, computed with mpmath at 40 digits
+# (Newton on P₄₁) and rounded: numpy's leggauss weights are off by up to 1e-12 (relative), and even a
+# 1e-15 pattern in the weights biases every segment length alike, which 10⁶ segments add up.
+_GL_X = np.array([
+    0.0, 0.075623258989163, 0.15081335486399217, 0.22513960563342278, 0.2981762773418249,
+    0.36950502264048146, 0.43871727705140706, 0.5054165991994061, 0.5692209416102159,
+    0.6297648390721963, 0.6867015020349513, 0.7397048030699261, 0.7884711450474093,
+    0.8327212004013613, 0.8722015116924414, 0.9066859447581012, 0.9359769874978539,
+    0.9599068917303463, 0.9783386735610834, 0.9911671096990163, 0.9983215885747715])
+_GL_W = np.array([
+    0.07569553564729838, 0.07547874709271582, 0.07482962317622155, 0.07375188202722346,
+    0.07225169686102308, 0.07033766062081749, 0.06802073676087676, 0.06531419645352741,
+    0.06223354258096632, 0.05879642094987195, 0.05502251924257874, 0.05093345429461749,
+    0.04655264836901434, 0.04190519519590969, 0.03701771670350799, 0.03191821173169928,
+    0.026635899207110444, 0.021201063368779555, 0.01564493840781859, 0.009999938773905946,
+    0.0043061403581648875])
+_NODES = np.concatenate([-_GL_X[:0:-1], _GL_X])                                 # ascending
+_WEIGHTS = np.concatenate([_GL_W[:0:-1], _GL_W])                                 # values → ∫ (Gauss)
 _TO_COEF = np.linalg.inv(np.polynomial.chebyshev.chebvander(_NODES, _N)).T       # values @ → coefs
 _INTEGRATE = np.array([np.polynomial.chebyshev.chebint(np.eye(_N + 1)[k], lbnd=-1)
                        for k in range(_N + 1)])                                  # (N+1, N+2)
-_SIGNS = (-1.0) ** np.arange(_N + 1)
-_TRUNCATED = 13                        # coefficients of F used for the first, cheap Newton steps                                             # T_k(−1)
-_MAX_SPLITS = 48                       # a panel narrower than 2^-48 of a segment is accepted as it is
-_TAIL = 1e-12                          # relative size of the last Chebyshev coefficients of the speed
+_TRUNCATED = 21                        # coefficients of F used for the first, cheap Newton step
+_CHEAP_STEPS = 1                       # Newton steps on the truncated series
+_MIN_WIDTH = 2.0 ** -48                # a panel narrower than this (of a segment) is accepted as it is
+_MAX_DEPTH = 400                       # splits by at least 0.9 reach _MIN_WIDTH within 317 levels
+_TAIL = 1e-11                          # relative size of the last Chebyshev coefficients of the speed
 
 
 def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -93,38 +114,82 @@ def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
     return coef[0] + x * b1 - b2
 
 
+_KNOTS = 8                             # sub-intervals per panel of the piecewise-cubic inverse guess
+_KX = -np.cos(np.pi * np.arange(_KNOTS + 1) / _KNOTS)                            # −1 … 1 (Chebyshev)
+_KX[0], _KX[-1] = -1.0, 1.0
+_KT = np.polynomial.chebyshev.chebvander(_KX, _N + 1).T                          # (N+2, K+1)
+_TEST = np.ascontiguousarray(_TO_COEF[:, [0, _N - 1, _N]])                      # values → c₀, tail
+_VALUES_TO_F = _TO_COEF @ _INTEGRATE                                              # values → F series
+# F(1) = Σ coefficients must be the Gauss rule exactly: the rounding of the inverse Vandermonde is moved
+# into T₀ and T₁ (half each keeps F(−1) = 0).
+_VALUES_TO_F[:, :2] += 0.5 * (_WEIGHTS - _VALUES_TO_F.sum(axis=1))[:, None]
+_VALUES_TO_KF = _VALUES_TO_F @ _KT                                                # values → F(knots)
+_VALUES_TO_KV = _TO_COEF @ _KT[:_N + 1]                                           # values → v(knots)
 _BUILD_CHUNK = 1024                    # segments per block of panel building (temporaries stay small)
+
+
+_POWERS = np.vander(_NODES, 3, increasing=True).T                                 # (3, N+1): 1, x, x²
+
+
+def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|C'| at the nodes of the panels [a, b] of segments ``local``: shape (P, N+1). ``dc`` holds the
+    derivative coefficients coordinate-major, (3, dim, k).
+
+    The derivative is re-expanded about each panel's midpoint c, ``C'(c + h·x) = e₀ + e₁x + e₂x²``
+    (``e₀ = C'(c)``, ``e₁ = h·C''(c)``, ``e₂ = h²d₂``), so the values at all nodes of all panels are one
+    matrix product (dim·P, 3) @ (3, N+1); the vector form is kept (no √ of a quartic).
+    """
+    d = np.take(dc, local, axis=2)                                    # (3, dim, P)
+    c = 0.5 * (a + b)
+    h = 0.5 * (b - a)
+    dim = d.shape[1]
+    E = np.empty((dim, len(local), 3))
+    E[..., 2] = d[2] * (h * h)
+    g = d[2] * c
+    E[..., 1] = (d[1] + 2.0 * g) * h
+    E[..., 0] = (g + d[1]) * c + d[0]
+    D = (E.reshape(-1, 3) @ _POWERS).reshape(dim, len(local), _N + 1)  # coordinate-major
+    v = D[0] * D[0]
+    for k in range(1, dim):
+        v += D[k] * D[k]
+    return np.sqrt(v, out=v)
 
 
 def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     """Adaptive panels of the segments ``seg`` (derivative coefficients (3, k, d), noise (k,)): list of
-    accepted (segment, a, b, speed coefficients) groups, halving unresolved panels level by level.
+    accepted (segment, a, b, speeds at the nodes) groups, splitting unresolved panels level by level.
 
     The speed is evaluated in vector form, |d₀ + d₁t + d₂t²|, not as √ of the quartic |C'|²: the quartic
     loses half the digits where the speed nearly vanishes (a cusp at α ≠ ½), and the noise floor
     ``noise`` (the rounding level ε·Σ|dₖ| of the vector form) would then not hold. A cap on the panel
-    count (64 per segment) makes sure no input can make the halving explode.
+    count (64 per segment) makes sure no input can make the splitting explode.
+
+    An unresolved panel is split at its slowest node (kept within its middle 80%), not at its midpoint:
+    what limits the series is the complex zero of |C'|² nearest to the panel, which lies near the speed
+    minimum, and a singularity at a panel *end* costs far fewer terms than one above its middle
+    (Bernstein ellipse ρ ≈ 1 + √δ instead of 1 + δ). About 10% fewer panels and 15% fewer evaluations
+    than halving; at a cusp the split lands next to the kink, so it is isolated quickly.
     """
     local = np.arange(len(seg))
     a, b = np.zeros(len(seg)), np.ones(len(seg))
     out = []
     cap = 64 * len(seg)
-    for depth in range(_MAX_SPLITS + 1):
-        half = 0.5 * (b - a)
-        t = (a[:, None] + half[:, None] * (_NODES + 1.0)[None, :])[..., None]     # (P, N+1, 1)
-        d = dc[:, local][:, :, None, :]                                         # (3, P, 1, dim)
-        D = (d[2] * t + d[1]) * t + d[0]
-        coef = np.sqrt(np.einsum("pnk,pnk->pn", D, D)) @ _TO_COEF              # speed series in x
-        ok = np.abs(coef[:, -2:]).max(axis=1) <= _TAIL * np.abs(coef[:, 0]) + noise[local]
-        if depth == _MAX_SPLITS or 2 * len(local) > cap:
+    for depth in range(_MAX_DEPTH + 1):
+        v = _node_speeds(dc, local, a, b)
+        coef = v @ _TEST                                    # the speed series' c₀, c_{N−1}, c_N
+        ok = np.abs(coef[:, 1:]).max(axis=1) <= _TAIL * np.abs(coef[:, 0]) + noise[local]
+        ok |= (b - a) <= _MIN_WIDTH
+        if depth == _MAX_DEPTH or 2 * len(local) > cap:
             ok[:] = True
-        out.append((seg[local[ok]], a[ok], b[ok], coef[ok]))
+        out.append((seg[local[ok]], a[ok], b[ok], v[ok]))
         if ok.all():
             break
         bad = ~ok
-        mid = 0.5 * (a[bad] + b[bad])
+        ab, bb = a[bad], b[bad]
+        frac = np.clip(0.5 * (_NODES[v[bad].argmin(axis=1)] + 1.0), 0.1, 0.9)
+        mid = ab + (bb - ab) * frac
         local = np.concatenate([local[bad], local[bad]])
-        a, b = np.concatenate([a[bad], mid]), np.concatenate([mid, b[bad]])
+        a, b = np.concatenate([ab, mid]), np.concatenate([mid, bb])
     return out
 
 
@@ -136,14 +201,18 @@ class ArcLength:
     :meth:`locate` maps arc lengths to (segment, local t); :meth:`points` evaluates there.
 
     How (paper §7.2, numerically): every segment is cut into *panels* [a, b] of its local parameter. On
-    each panel the speed ``v(t) = |C'(t)|`` (in vector form, see :func:`_panels`) is interpolated at 25
-    Chebyshev nodes; the panel is accepted when its last coefficients are below 1e-12 of the first (or at
-    the rounding level of the speed), otherwise it is halved — only the unresolved panels, all at once.
-    The interpolant's Chebyshev integral is the arc length ``F`` on the panel, exact to that level, so
-    lengths need no further quadrature. The inverse solves ``F(t) = r`` per sample by Newton's method
-    on that polynomial (F' = v), from a monotone cubic guess, bracketed by bisection; at α ≠ ½ the speed
-    may vanish (Theorem 1): steps that leave the bracket become bisections, iterations are capped, and
-    panels stop halving at 2^-48 and at the noise floor, so there is no hang and no NaN.
+    each panel the speed ``v(t) = |C'(t)|`` (in vector form, see :func:`_panels`) is interpolated at the
+    41 Gauss–Legendre nodes; the panel is accepted when its last Chebyshev coefficients are below 1e-11
+    of the first (or at the rounding level of the speed), otherwise it is split at its slowest node —
+    only the unresolved panels, all at once. The interpolant's Chebyshev integral is the arc length
+    ``F`` on the panel; its total equals the Gauss rule (error ≈ tail², so the lengths that are summed
+    over 10⁶ segments are at the rounding level), and inside the panel it is within a few times the tail
+    of the panel length, as is the Newton tolerance (1e-12 of it): below 1e-9 of a step for steps down to
+    about 1/1000 of a segment. The inverse solves ``F(t) = r`` per sample by
+    Newton's method on that polynomial (F' = v), from a piecewise monotone cubic guess, bracketed by
+    bisection; at α ≠ ½ the speed may vanish (Theorem 1): steps that leave the bracket become
+    bisections, iterations are capped, and panels stop splitting at 2^-48 and at the noise floor, so
+    there is no hang and no NaN.
 
     Panels are built in windows of segments and their series are not kept: the lengths come from a
     first pass, and :meth:`locate` rebuilds the window holding each group of samples. Memory stays a
@@ -258,10 +327,10 @@ class ArcLength:
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
-        dc = _derivative_coefficients(self.curve.coef(start, stop))
+        dc = _derivative_coefficients(self.curve.coef(start, stop))                  # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
-        return _Window(dc, noise, start)
+        return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start)   # (3, d, k)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths ``s`` (clipped to [0, total]) → (segment index, local t).
@@ -320,34 +389,75 @@ class _Window:
     """Panels of a run of segments: their lengths, and the inverse for samples that fall in them."""
 
     def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int):
-        m = dc.shape[1]
+        m = dc.shape[2]                                      # dc: (3, dim, m), coordinate-major
         self.stop = offset + m
         keep = []
         for start in range(0, m, _BUILD_CHUNK):
             seg = np.arange(start, min(m, start + _BUILD_CHUNK))
-            keep.extend(_panels(dc[:, seg], noise[seg], seg))
-        seg, a, b, coef = (np.concatenate(x) for x in zip(*keep))
+            keep.extend(_panels(dc[:, :, start:start + _BUILD_CHUNK], noise[seg], seg))
+        seg, a, b, vals = (np.concatenate(x) for x in zip(*keep))
         order = np.lexsort((a, seg))
         self._lseg, self._pa, self._pb = seg[order], a[order], b[order]
         self._pseg = self._lseg + offset
-        half = 0.5 * (self._pb - self._pa)
-        vcoef = coef[order] * half[:, None]                  # dF/dx, x in [−1, 1]
-        fcoef = vcoef @ _INTEGRATE                           # F(x) = arc length from a
-        self._plen = fcoef.sum(axis=1)                       # F(1): T_k(1) = 1
-        self._dv0 = vcoef @ _SIGNS                           # dF/dx at x = −1 and x = 1
-        self._dv1 = vcoef.sum(axis=1)
-        self._fT = np.ascontiguousarray(fcoef.T)             # (N+2, panels): gathers by column
-        self._dc = dc
-        self._ptol = 1e-12 * self._plen + noise[self._lseg] * half + 1e-300
+        self._half = half = 0.5 * (self._pb - self._pa)
+        vals = vals[order]
+        vals *= half[:, None]                                # dF/dx at the nodes, x in [−1, 1]
+        self._plen = vals @ _WEIGHTS                         # F(1): the Gauss–Legendre rule
         self._phi, self._plo = compensated_cumsum(self._plen)
         first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
         self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
+        self._vals, self._dc, self._noise = vals, dc, noise
+        self._fT = None                                      # the inverse's tables: on first locate
+
+    def _inverse_tables(self) -> None:
+        vals, dc, half = self._vals, self._dc, self._half
+        # F(x) = arc length from a, as a Chebyshev series by rows (N+2, panels): gathers by column.
+        self._fT = _VALUES_TO_F.T @ vals.T
+        # The piecewise cubic guess of the inverse: on every knot interval [X₀, X₁] of every panel, the
+        # monotone cubic Hermite interpolant of x(σ) through F(Xₖ) with slopes dx/dσ = 1/F'(Xₖ), clipped
+        # to [0, 3·secant] (Fritsch–Carlson), as x = A₀ + A₁θ + A₂θ² + A₃θ³ in θ = (σ − F(X₀))/w.
+        kF = vals @ _VALUES_TO_KF                            # (panels, K+1)
+        kV = vals @ _VALUES_TO_KV
+        w = kF[:, 1:] - kF[:, :-1]
+        dX = np.diff(_KX)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # fmin/fmax: a zero speed (slope +inf) and 0/0 give 3; both are only reached when w = 0,
+            # where θ = 0 anyway.
+            m0 = np.fmax(np.fmin(w / (dX * kV[:, :-1]), 3.0), 0.0)
+            m1 = np.fmax(np.fmin(w / (dX * kV[:, 1:]), 3.0), 0.0)
+            self._gIW = np.where(w > 0, 1.0 / w, 0.0).ravel()
+        self._gF0 = kF[:, :-1].ravel()
+        A = np.empty((4,) + w.shape)
+        A[0] = _KX[:-1]
+        np.multiply(m0, dX, out=A[1])
+        A[2] = 3.0 - 2.0 * m0 - m1
+        A[2] *= dX
+        A[3] = m0 + m1 - 2.0
+        A[3] *= dX
+        self._gA = A.reshape(4, -1)
+        # _kstart: window-relative arc length where each knot interval starts (a sorted fine grid).
+        self._kstart = (self._phi[:-1, None] + kF[:, :-1]).ravel()
+        # F of the series may dip by its (tiny) error where the speed nearly vanishes: keep the grid sorted
+        # for the binary search.
+        np.maximum.accumulate(self._kstart, out=self._kstart)
+        self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
+        # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
+        # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
+        d1, d2 = np.take(dc[1], self._lseg, axis=1), np.take(dc[2], self._lseg, axis=1)  # (dim, P)
+        ca = d1 + 2.0 * self._pa * d2
+        cb = d1 + 2.0 * self._pb * d2
+        self._pcurv = np.maximum(np.einsum("ij,ij->j", ca, ca), np.einsum("ij,ij->j", cb, cb))
+        np.sqrt(self._pcurv, out=self._pcurv)
+        self._pcurv *= half * half
+        self._vals = None
 
     @property
     def n_panels(self) -> int:
         return len(self._plen)
 
     def locate(self, s, s_lo):
+        if self._fT is None:
+            self._inverse_tables()
         out_seg = np.empty(len(s), dtype=np.intp)
         out_t = np.empty(len(s))
         for start in range(0, len(s), _CHUNK):
@@ -356,21 +466,27 @@ class _Window:
         return out_seg, out_t
 
     def _locate_block(self, s, s_lo):
-        p = np.searchsorted(self._phi, s, side="right") - 1
-        np.clip(p, 0, self.n_panels - 1, out=p)
+        # The knot interval j holding s on the fine grid _kstart, and with it the panel p = j // K (its
+        # first knot is the panel start; F(−1) ≈ 1e-17·length at most moves a sample at the very boundary
+        # to the neighbouring panel's end, the same point).
+        j = np.searchsorted(self._kstart, s, side="right") - 1
+        np.clip(j, 0, len(self._kstart) - 1, out=j)
+        p = j // _KNOTS
         # Residual inside the panel from the pairs (s, s_lo) and (hi, lo): s − hi is exact (Sterbenz)
         # except near the very start, where s itself is small.
         r = (s - self._phi[p]) + (s_lo - self._plo[p])
-        plen = self._plen[p]
-        np.clip(r, 0.0, plen, out=r)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            th = np.where(plen > 0, r / plen, 0.0)
-            # Monotone cubic Hermite guess of x(σ): slopes dx/dθ = 2·len / F'(±1), clipped (Fritsch–Carlson).
-            m0 = np.clip(np.nan_to_num(plen / self._dv0[p], nan=1.0, posinf=3.0), 0.0, 3.0)
-            m1 = np.clip(np.nan_to_num(plen / self._dv1[p], nan=1.0, posinf=3.0), 0.0, 3.0)
-        th2 = th * th
-        th3 = th2 * th
-        x = -1.0 + 2.0 * ((3 * th2 - 2 * th3) + m0 * (th3 - 2 * th2 + th) + m1 * (th3 - th2))
+        np.clip(r, 0.0, self._plen[p], out=r)
+        # The cubic guess on that knot interval.
+        th = r - self._gF0[j]
+        th *= self._gIW[j]
+        np.clip(th, 0.0, 1.0, out=th)
+        A = np.take(self._gA, j, axis=1)
+        x = A[3] * th
+        x += A[2]
+        x *= th
+        x += A[1]
+        x *= th
+        x += A[0]
         np.clip(x, -1.0, 1.0, out=x)
         x = self._newton(p, r, x)
         a, b = self._pa[p], self._pb[p]
@@ -378,55 +494,78 @@ class _Window:
 
     def _newton(self, p, r, x, max_iter: int = 60):
         """Solve F_p(x) = r on [−1, 1] (F non-decreasing): Newton with F' = |C'|·(b − a)/2, kept inside
-        the bracket; only the samples not yet converged iterate."""
-        lo = np.full(len(x), -1.0)
-        hi = np.full(len(x), 1.0)
-        idx = np.arange(len(x))
-        F = self._fT[:, p]                                    # (N+2, k)
-        tol, a = self._ptol[p], self._pa[p]
-        half = 0.5 * (self._pb[p] - a)
-        dc = self._dc[:, self._lseg[p]]                       # (3, k, d)
-        # Two cheap steps on the series truncated to degree 12 (its root is within ~1e-7 of F's, the
-        # coefficients decaying geometrically), then full steps, bracketed, until F itself is met.
+        the bracket. The first two steps run on all samples at once (no index bookkeeping); only the
+        few samples not final after them iterate on."""
+        # np.take along axis 1 keeps rows contiguous (a fancy index [:, p] returns them strided, which
+        # makes every Clenshaw step several times slower).
+        F = np.take(self._fT, p, axis=1)                      # (N+2, k)
+        tol, a, half, curv = self._ptol[p], self._pa[p], self._half[p], self._pcurv[p]
+        dc = np.take(self._dc, self._lseg[p], axis=2)         # (3, d, k)
+
+        def speed(d, ti):                                     # |C'(t)|, d: (3, dim, k)
+            D = d[2] * ti
+            D += d[1]
+            D *= ti
+            D += d[0]
+            v = D[0] * D[0]
+            for k in range(1, len(D)):
+                v += D[k] * D[k]
+            return np.sqrt(v, out=v)
+
+        # From the knot guess (typically within 1e-5, rarely 1e-3) one cheap step on the series truncated
+        # to half its degree (its root is within ~1e-7 of F's, the coefficients decaying geometrically),
+        # then full steps, bracketed, until F itself is met (one for almost every sample).
         head = F[:_TRUNCATED]
-        for _ in range(2):
-            ti = (a + half * (x + 1.0))[:, None]
-            D = (dc[2] * ti + dc[1]) * ti + dc[0]
-            v = np.sqrt(np.einsum("ij,ij->i", D, D)) * half
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for _ in range(_CHEAP_STEPS):
+                v = speed(dc, a + half * (x + 1.0)) * half
                 xn = x - (_clenshaw_rows(head, x) - r) / v
-            x = np.clip(np.where(np.isfinite(xn), xn, x), -1.0, 1.0)
+                x = np.clip(np.where(np.isfinite(xn), xn, x), -1.0, 1.0)
+            # First full step on all samples. After a Newton step the residual is at most ½·max|F''|·dx²
+            # (curv bounds |F''| on the panel): when curv·dx² (a factor 2 of safety) is below the
+            # tolerance, the step is final (no re-check).
+            f = _clenshaw_rows(F, x) - r
+            met = np.abs(f) <= tol
+            below = f < 0
+            lo = np.where(below, x, -1.0)
+            hi = np.where(below, 1.0, x)
+            dx = f / (speed(dc, a + half * (x + 1.0)) * half)
+            raw = x - dx
+            xn = np.clip(raw, -1.0, 1.0)                      # F(−1) = 0 ≤ r ≤ F(1): ends are valid
+            inside = np.isfinite(xn) & (xn >= lo) & (xn <= hi)
+            final = met | (inside & (xn == raw) & (dx * dx * curv <= tol))
+            x = np.where(met, x, np.where(inside, xn, 0.5 * (lo + hi)))    # a met sample stays put
+        idx = np.flatnonzero(~final)
+        if not len(idx):
+            return x
+        # The rest (near cusps, or a poor guess): the general bracketed loop on those samples only.
+        F, r, tol, a, half, curv = np.take(F, idx, axis=1), r[idx], tol[idx], a[idx], half[idx], curv[idx]
+        dc, lo, hi = np.take(dc, idx, axis=2), lo[idx], hi[idx]
+        xs = x[idx]
+        act = np.arange(len(idx))
         for _ in range(max_iter):
-            whole = len(idx) == len(x)
-            xi = x[idx]
-            f = _clenshaw_rows(F if whole else F[:, idx], xi) - r[idx]
-            active = np.abs(f) > tol[idx]
+            xi = xs[act]
+            f = _clenshaw_rows(np.take(F, act, axis=1), xi) - r[act]
+            active = np.abs(f) > tol[act]
             if not active.any():
                 break
-            idx, xi, f = idx[active], xi[active], f[active]
+            act, xi, f = act[active], xi[active], f[active]
             below = f < 0
-            lo[idx] = np.where(below, xi, lo[idx])
-            hi[idx] = np.where(below, hi[idx], xi)
-            hh = half[idx]
-            ti = (a[idx] + hh * (xi + 1.0))[:, None]
-            d = dc[:, idx]
-            D = (d[2] * ti + d[1]) * ti + d[0]
-            D2 = 2.0 * d[2] * ti + d[1]
-            speed = np.sqrt(np.einsum("ij,ij->i", D, D))
-            v = speed * hh                                        # F'(x)
+            lo[act] = np.where(below, xi, lo[act])
+            hi[act] = np.where(below, hi[act], xi)
+            hh = half[act]
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                dx = f / v
-                xn = xi - dx
-                # After a Newton step the residual is about ½·F''·dx², |F''| ≤ |C''|·half²: when that
-                # (with a factor 2 of safety) is below the tolerance, the step is final (no re-check).
-                final = np.abs(dx) * np.abs(dx) * np.sqrt(np.einsum("ij,ij->i", D2, D2)) * hh * hh \
-                    <= tol[idx]
-            inside = np.isfinite(xn) & (xn >= lo[idx]) & (xn <= hi[idx])
-            x[idx] = np.where(inside, xn, 0.5 * (lo[idx] + hi[idx]))
-            narrow = ((hi[idx] - lo[idx]) <= 4 * _EPS) | (inside & final)
-            idx = idx[~narrow]
-            if not len(idx):
+                dx = f / (speed(np.take(dc, act, axis=2), a[act] + hh * (xi + 1.0)) * hh)
+                raw = xi - dx
+                xn = np.clip(raw, -1.0, 1.0)
+                final = (xn == raw) & (dx * dx * curv[act] <= tol[act])
+            inside = np.isfinite(xn) & (xn >= lo[act]) & (xn <= hi[act])
+            xs[act] = np.where(inside, xn, 0.5 * (lo[act] + hi[act]))
+            narrow = ((hi[act] - lo[act]) <= 4 * _EPS) | (inside & final)
+            act = act[~narrow]
+            if not len(act):
                 break
+        x[idx] = xs
         return x
 
 
@@ -478,12 +617,13 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     if not (step > 0 and np.isfinite(step)):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
-    chunks = [(curve.segment_eval(sg, t), pc, j) for sg, t, pc, j in arc.step_windows(step)]
     off = curve.piece_offsets
     K = len(off) - 1
     count = np.zeros(K, dtype=np.intp)                       # multiples per piece (j = 0 .. count − 1)
-    for _, pc, _ in chunks:
-        count += np.bincount(pc, minlength=K)
+    chunks = []                                              # the samples' points, window by window
+    for sg, t, pc, _ in arc.step_windows(step):
+        chunks.append(curve.segment_eval(sg, t))
+        count[pc[0]:pc[-1] + 1] += np.bincount(pc - pc[0])   # pieces come in order
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
     len_hi, len_lo = _two_diff(arc._chi[off[1:]], arc._chi[off[:-1]])
@@ -491,17 +631,18 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     rem = (len_hi - ph) + (len_lo - pl)
     on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
     rem[on_end] += step
-    keeps = [~(on_end[pc] & (j == last[pc])) for _, pc, j in chunks]   # that multiple is the endpoint
-    pts = np.empty((sum(int(k.sum()) for k in keeps) + 1, curve.dim))
-    starts, n = [], 0
+    # Samples come piece by piece with j = 0, 1, … (step_windows): piece k holds [first, first + count).
+    first = np.cumsum(count) - count
+    pts = np.empty((int(count.sum()) + 1, curve.dim))
+    n = 0
     while chunks:                                           # move the chunks over, freeing as we go
-        X, _, j = chunks.pop(0)
-        keep = keeps.pop(0)
-        kept = int(keep.sum())
-        pts[n:n + kept] = X[keep]
-        starts.append(n + np.flatnonzero(j[keep] == 0))
-        n += kept
-    starts = np.concatenate(starts) if starts else np.zeros(0, dtype=np.intp)
+        X = chunks.pop(0)
+        pts[n:n + len(X)] = X
+        n += len(X)
+    if on_end.any():                                         # that last multiple is the endpoint itself
+        pts = np.delete(pts, (first + count - 1)[on_end], axis=0)
+        first -= np.cumsum(on_end) - on_end
+    starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
     return pts, starts, rem
