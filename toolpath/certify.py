@@ -113,8 +113,10 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
     The hull of ``first`` lies in the cone at X spanned by ``B₀..B₂ − X``, the hull of ``second`` in the
     cone spanned by ``B₁..B₃ − X``. A normal ``n`` with ``n·g < 0`` on the first cone's generators and
     ``n·g > 0`` on the second's separates the hulls except for X. Two candidate normals are tried for all
-    pairs at once; the rest get a small linear program (up to ``exact_limit`` of them; beyond, False: a
-    false alarm is allowed, a false all-clear is not).
+    pairs at once, then the interior of the cone of such normals from its extreme rays
+    (:func:`_interior_normal`), which decides every pair whose generators span the space; the rest get
+    a small linear program (up to ``exact_limit`` of them; beyond, False: a false alarm is allowed, a
+    false all-clear is not). Every normal found is checked exactly before a pair is cleared.
     """
     first = np.asarray(first, dtype=float)
     second = np.asarray(second, dtype=float)
