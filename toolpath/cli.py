@@ -384,7 +384,19 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
 
 
 def main():
+    _single_threaded_blas()
     cli(prog_name="toolpath")
+
+
+def _single_threaded_blas() -> None:
+    """One BLAS thread for the command line. The matrix products here are small and many (arc-length
+    panels); on a 2-core machine with the other core busy, OpenBLAS's second thread made `smooth --step`
+    on 10⁵ waypoints 13% slower (4.9 s against 4.3 s). Library users keep their own setting."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                     # an optional speed-up, not a requirement
+        return
+    threadpool_limits(1, user_api="blas")
 
 
 if __name__ == "__main__":
