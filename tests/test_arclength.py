@@ -78,6 +78,20 @@ def test_step_samples_lie_at_exact_arc_lengths(walk):
         assert np.linalg.norm(pts[k] - ref_point_at(c, cum, k * S)) <= 1e-9 * S
 
 
+def test_fine_steps_stay_within_1e_9_of_the_step():
+    """At 4000 samples per segment (the Newton residual is then bounded by 1e-10 of the step, not only
+    by 1e-12 of a panel) every checked sample is within 1e-9·S of the exact point."""
+    P = random_walk(12, 3, ratio=100.0, seed=3)
+    c = Curve(P, 0.5)
+    ref = np.array([ref_length(B) for B in c.bezier])
+    cum = np.concatenate([[0.0], np.cumsum(ref)])
+    S = cum[-1] / (4000 * c.n_segments)
+    pts, _ = sample_step(c, S)
+    rng = np.random.default_rng(2)
+    for k in np.concatenate([[1, len(pts) - 2], rng.integers(1, len(pts) - 1, 40)]):
+        assert np.linalg.norm(pts[k] - ref_point_at(c, cum, k * S)) <= 1e-9 * S
+
+
 def test_count_samples_are_equally_spaced_in_arc_length(walk):
     c, arc, ref = walk
     cum = np.concatenate([[0.0], np.cumsum(ref)])

@@ -207,8 +207,9 @@ class ArcLength:
     only the unresolved panels, all at once. The interpolant's Chebyshev integral is the arc length
     ``F`` on the panel; its total equals the Gauss rule (error ≈ tail², so the lengths that are summed
     over 10⁶ segments are at the rounding level), and inside the panel it is within a few times the tail
-    of the panel length, as is the Newton tolerance (1e-12 of it): below 1e-9 of a step for steps down to
-    about 1/1000 of a segment. The inverse solves ``F(t) = r`` per sample by
+    of the panel length. The Newton tolerance is 1e-12 of the panel and, for ``--step``, 1e-10 of the
+    step: samples stay within 1e-9 of a step for steps down to about 1/5000 of a segment (measured:
+    8.8e-10·S there, 3.5e-9·S at 1/20000). The inverse solves ``F(t) = r`` per sample by
     Newton's method on that polynomial (F' = v), from a piecewise monotone cubic guess, bracketed by
     bisection; at α ≠ ½ the speed may vanish (Theorem 1): steps that leave the bracket become
     bisections, iterations are capped, and panels stop splitting at 2^-48 and at the noise floor, so
@@ -319,7 +320,7 @@ class ArcLength:
                 rl += pl + ps_lo[which]
                 inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
                 if inside.any():
-                    sg, t = w.locate(rs[inside], rl[inside])
+                    sg, t = w.locate(rs[inside], rl[inside], 1e-10 * step)
                     np.add.at(next_j, k[which[inside]], 1.0)
                     yield sg, t, k[which[inside]], j[inside]
         self._lengths = lengths
@@ -455,17 +456,19 @@ class _Window:
     def n_panels(self) -> int:
         return len(self._plen)
 
-    def locate(self, s, s_lo):
+    def locate(self, s, s_lo, atol: float = np.inf):
+        """Arc lengths (pairs ``s + s_lo`` from the window start) → (segment, t); the residual of
+        F(x) = s is brought below 1e-12 of the panel length and below ``atol`` (e.g. 1e-10 of a step)."""
         if self._fT is None:
             self._inverse_tables()
         out_seg = np.empty(len(s), dtype=np.intp)
         out_t = np.empty(len(s))
         for start in range(0, len(s), _CHUNK):
             sl = slice(start, start + _CHUNK)
-            out_seg[sl], out_t[sl] = self._locate_block(s[sl], s_lo[sl])
+            out_seg[sl], out_t[sl] = self._locate_block(s[sl], s_lo[sl], atol)
         return out_seg, out_t
 
-    def _locate_block(self, s, s_lo):
+    def _locate_block(self, s, s_lo, atol=np.inf):
         # The knot interval j holding s on the fine grid _kstart, and with it the panel p = j // K (its
         # first knot is the panel start; F(−1) ≈ 1e-17·length at most moves a sample at the very boundary
         # to the neighbouring panel's end, the same point).
@@ -488,11 +491,11 @@ class _Window:
         x *= th
         x += A[0]
         np.clip(x, -1.0, 1.0, out=x)
-        x = self._newton(p, r, x)
+        x = self._newton(p, r, x, atol)
         a, b = self._pa[p], self._pb[p]
         return self._pseg[p], a + 0.5 * (b - a) * (x + 1.0)
 
-    def _newton(self, p, r, x, max_iter: int = 60):
+    def _newton(self, p, r, x, atol=np.inf, max_iter: int = 60):
         """Solve F_p(x) = r on [−1, 1] (F non-decreasing): Newton with F' = |C'|·(b − a)/2, kept inside
         the bracket. The first two steps run on all samples at once (no index bookkeeping); only the
         few samples not final after them iterate on."""
@@ -500,6 +503,8 @@ class _Window:
         # makes every Clenshaw step several times slower).
         F = np.take(self._fT, p, axis=1)                      # (N+2, k)
         tol, a, half, curv = self._ptol[p], self._pa[p], self._half[p], self._pcurv[p]
+        if np.isfinite(atol):                                # never below the rounding level of F
+            tol = np.minimum(tol, atol + 8 * _EPS * self._plen[p])
         dc = np.take(self._dc, self._lseg[p], axis=2)         # (3, d, k)
 
         def speed(d, ti):                                     # |C'(t)|, d: (3, dim, k)
