@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from conftest import random_walk  # noqa: E402
 
-from toolpath.arclength import ArcLength, sample_step  # noqa: E402
+from toolpath.arclength import ArcLength  # noqa: E402
 from toolpath.curve import Curve  # noqa: E402
 
 

@@ -123,14 +123,20 @@ def test_compensated_cumsum_keeps_digits_over_a_million_terms():
     assert abs(np.cumsum(x)[-1] - exact) > abs((hi[-1] - exact) + lo[-1])  # plain cumsum loses digits
 
 
+def lengths_against_quad(P, alpha, rtol):
+    """Curve, ArcLength and quad reference lengths (64 pieces a segment), segment lengths asserted."""
+    c = Curve(P, alpha)
+    arc = ArcLength(c)
+    ref = np.array([ref_length(B, pieces=64) for B in c.bezier])
+    np.testing.assert_allclose(arc.segment_lengths, ref, rtol=rtol)
+    return c, arc, ref
+
+
 @pytest.mark.parametrize("alpha", [0.0, 0.2, 1.0])
 def test_cusps_at_other_alpha_give_finite_answers(alpha):
     # A hairpin: uniform and chordal curves can have cusps (speed 0) here (Theorem 1).
     P = np.array([[0, 0], [10, 0], [10.01, 0.001], [0, 0.002], [5, 3]], float)
-    c = Curve(P, alpha)
-    arc = ArcLength(c)
-    ref = np.array([ref_length(B, pieces=64) for B in c.bezier])
-    np.testing.assert_allclose(arc.segment_lengths, ref, rtol=1e-9)
+    c, arc, ref = lengths_against_quad(P, alpha, rtol=1e-9)
     pts, _ = sample_step(c, arc.total / 97, arc)
     assert np.isfinite(pts).all() and len(pts) >= 98
     assert np.isfinite(sample_tolerance(c, 1e-4)[0]).all()
@@ -142,10 +148,7 @@ def test_exact_cusps_are_sampled_at_exact_arc_lengths(alpha):
     # at an interior point (a true cusp, |C'| has a kink there, Theorem 1). Panels halve down to the
     # kink; lengths and every sample must still be exact, in finite time and without NaN.
     P = np.array([[0, 0], [2, 0], [1, 0], [3, 0], [3, 1]], float)
-    c = Curve(P, alpha)
-    arc = ArcLength(c)
-    ref = np.array([ref_length(B, pieces=64) for B in c.bezier])
-    np.testing.assert_allclose(arc.segment_lengths, ref, rtol=1e-12)
+    c, arc, ref = lengths_against_quad(P, alpha, rtol=1e-12)
     cum = np.concatenate([[0.0], np.cumsum(ref)])
     S = cum[-1] / 203.3
     pts, _ = sample_step(c, S, arc)

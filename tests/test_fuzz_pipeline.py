@@ -4,7 +4,6 @@ every G-code program is accepted by LinuxCNC's rs274."""
 from __future__ import annotations
 
 import json
-import math
 import re
 import shutil
 import subprocess

@@ -270,16 +270,10 @@ class ArcLength:
     def total(self) -> float:
         return self.total_hi + self.total_lo
 
-    def step_samples(self, step: float):
-        """Samples at exact arc lengths j·step from the start of every piece (:meth:`Curve.pieces`), in
-        one streaming pass: ``(segment, t, piece, j)`` for all j·step < piece length, in path order
-        (:meth:`step_windows` window by window)."""
-        parts = list(zip(*self.step_windows(step))) or [[], [], [], []]
-        cat = lambda p, dtype: np.concatenate(p) if len(p) else np.zeros(0, dtype)  # noqa: E731
-        return tuple(cat(p, dt) for p, dt in zip(parts, (np.intp, float, np.intp, float)))
-
     def step_windows(self, step: float):
-        """Generate ``(segment, t, piece, j)`` of :meth:`step_samples` one window at a time.
+        """Samples at exact arc lengths j·step from the start of every piece (:meth:`Curve.pieces`), in
+        one streaming pass: yields ``(segment, t, piece, j)`` for all j·step < piece length, window by
+        window, in path order.
 
         Each window is built once: its samples are located while it exists, and the segment lengths
         are kept as a by-product (so ``total`` and the piece lengths are known once the generator is

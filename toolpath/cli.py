@@ -12,7 +12,7 @@ import sys
 import click
 
 from toolpath import pipeline
-from toolpath.errors import InputError, NotCertifiedError, ToolpathError, UsageError
+from toolpath.errors import NotCertifiedError, ToolpathError, UsageError
 from toolpath.gcode.cli_glue import gcode_options
 from toolpath.io import INPUT_FORMATS, read_waypoints
 from toolpath.io.output import atomic_output
@@ -279,14 +279,9 @@ def check(ctx, input, input_format, columns, alpha, closed, merge_tol, quiet, as
     """
     import json
 
-    from toolpath.certify import certify
-    from toolpath.report import input_origin, make_report, summary_text
+    from toolpath.report import make_report, summary_text
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
-    try:
-        cert = certify(prep.waypoints.points, prep.alpha, prep.closed, "report", "report",
-                       origin=input_origin(prep))
-    except ValueError as exc:                # the curve cannot be built (as in pipeline.build_pieces)
-        raise InputError(str(exc), prep.waypoints.source) from None
+    cert = pipeline.certify_as_given(prep)   # the curve as given: no repairs (obstacles below)
     obs, clearance = load_clearance(obstacles, clearance)
     if obs is not None:                      # the curve as given: no refinement
         from toolpath.obstacles import check_clearance, clearance_summary

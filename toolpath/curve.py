@@ -37,7 +37,20 @@ def _combine(E: np.ndarray, own: np.ndarray, other: np.ndarray, outer: np.ndarra
     return out
 
 
-class Curve:
+class Pieces:
+    """Pieces of a path with ``breaks`` (interior vertices where pieces meet) and ``n_segments``."""
+
+    @property
+    def piece_offsets(self) -> np.ndarray:
+        """First segment of every piece and the segment count at the end: ``[0, b₁, …, m]``."""
+        return np.concatenate([[0], self.breaks, [self.n_segments]]).astype(np.intp)
+
+    @property
+    def n_pieces(self) -> int:
+        return len(self.breaks) + 1
+
+
+class Curve(Pieces):
     """A Catmull-Rom piece through ``points`` (shape ``(n, d)``) with parameter exponent ``alpha``.
 
     Knots (Eq. 1): ``s₀ = 0``, ``sᵢ₊₁ = sᵢ + |Pᵢ₊₁ − Pᵢ|^α``; α = 0 is uniform, ½ centripetal, 1 chordal.
@@ -193,15 +206,6 @@ class Curve:
     @property
     def n_segments(self) -> int:
         return len(self.edges)
-
-    @property
-    def piece_offsets(self) -> np.ndarray:
-        """First segment of every piece and the segment count at the end: ``[0, b₁, …, m]``."""
-        return np.concatenate([[0], self.breaks, [self.n_segments]]).astype(np.intp)
-
-    @property
-    def n_pieces(self) -> int:
-        return len(self.breaks) + 1
 
     def pieces(self) -> list["Curve"]:
         """The pieces between breaks as Curves of their own: views of this curve's arrays (nothing is

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolpath.curve import Curve
+from toolpath.curve import Curve, Pieces
 
 #: Segments per window: a window's curve and its temporaries stay within some tens of megabytes.
 WINDOW = 1 << 16
 
 
-class Path:
+class Path(Pieces):
     """The path through ``points`` (distinct consecutive waypoints) with ``breaks`` (interior vertices
     of an open path where pieces meet at exact-stop corners), built window by window."""
 
@@ -46,15 +46,6 @@ class Path:
     @property
     def n_windows(self) -> int:
         return -(-self.n_segments // self.window)
-
-    @property
-    def piece_offsets(self) -> np.ndarray:
-        """First segment of every piece and the segment count at the end: ``[0, b₁, …, m]``."""
-        return np.concatenate([[0], self.breaks, [self.n_segments]]).astype(np.intp)
-
-    @property
-    def n_pieces(self) -> int:
-        return len(self.breaks) + 1
 
     def curve(self) -> Curve:
         """The whole curve at once (built on first use)."""

@@ -54,14 +54,6 @@ def prepare(wp: Waypoints, alpha: float = 0.5, closed: bool = False,
     return Prepared(merged.waypoints, alpha, closed, merged, warnings)
 
 
-def build_pieces(prep: Prepared) -> list[Curve]:
-    """The curve pieces through the prepared waypoints (one piece until corner rules split it)."""
-    try:
-        return [Curve(prep.waypoints.points, prep.alpha, prep.closed)]
-    except ValueError as exc:
-        raise InputError(str(exc), prep.waypoints.source) from None
-
-
 def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine", obstacles=None,
                  clearance: float | None = None):
     """Certify the prepared path under the policies (paper §3–5, :mod:`toolpath.certify`).
@@ -78,8 +70,8 @@ def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine
 
 
 def _certify(prep: Prepared, corners: str, overlaps: str):
-    """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (as in
-    :func:`build_pieces`) is an input error."""
+    """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (zero
+    or extreme edges) is an input error."""
     from toolpath.certify import certify
     from toolpath.report import input_origin
     try:

@@ -105,7 +105,7 @@ def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float =
 
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{size:.0f}" height="{size:.0f}" '
            f'viewBox="0 0 {size:.0f} {size:.0f}">',
-           f'<rect width="100%" height="100%" fill="white"/>']
+           '<rect width="100%" height="100%" fill="white"/>']
     for p, closed in pieces:
         coords = " ".join(f"{x:.3f},{y:.3f}" for x, y in xy(p))
         tag = "polygon" if closed else "polyline"
