@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from toolpath import arckernel
 from toolpath.curve import Curve
 
 _EPS = np.finfo(float).eps
@@ -129,6 +130,12 @@ _BUILD_CHUNK = 1024                    # segments per block of panel building (t
 
 
 _POWERS = np.vander(_NODES, 3, increasing=True).T                                 # (3, N+1): 1, x, x²
+_MAX_PANELS = 64                       # panels per segment at most
+
+# The compiled form of _panels and _Window (toolpath/_arckernel.c), None where it was not built.
+_KERNEL = arckernel.load(nodes=_NODES, weights=_WEIGHTS, test=_TEST, to_f=_VALUES_TO_F, to_kf=_VALUES_TO_KF,
+                         to_kv=_VALUES_TO_KV, kx=_KX, tail=_TAIL, min_width=_MIN_WIDTH,
+                         max_depth=_MAX_DEPTH, max_panels=_MAX_PANELS, truncated=_TRUNCATED)
 
 
 def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -173,7 +180,7 @@ def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
     local = np.arange(len(seg))
     a, b = np.zeros(len(seg)), np.ones(len(seg))
     out = []
-    cap = 64 * len(seg)
+    cap = _MAX_PANELS * len(seg)
     for depth in range(_MAX_DEPTH + 1):
         v = _node_speeds(dc, local, a, b)
         coef = v @ _TEST                                    # the speed series' c₀, c_{N−1}, c_N
@@ -305,18 +312,11 @@ class ArcLength:
             reach = (end_hi + end_lo) - (ps_hi + ps_lo)
             cand = np.maximum(np.floor(reach / step) + 2 - next_j[k], 0).astype(np.intp)
             cand[s0 >= e0] = 0
-            total = int(cand.sum())
-            if total:
-                which = np.repeat(np.arange(len(k)), cand)
-                j = next_j[k][which] + (np.arange(total) - np.repeat(np.cumsum(cand) - cand, cand))
-                ph, pl = _two_product(j, step)
-                rs, rl = _two_diff(ph, -ps_hi[which])
-                rl += pl + ps_lo[which]
-                inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
-                if inside.any():
-                    sg, t = w.locate(rs[inside], rl[inside], 1e-10 * step)
-                    np.add.at(next_j, k[which[inside]], 1.0)
-                    yield sg, t, k[which[inside]], j[inside]
+            if cand.any():
+                sg, t, which, j = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
+                if len(sg):
+                    np.add.at(next_j, k[which], 1.0)
+                    yield sg, t, k[which], j
         self._lengths = lengths
         self._chi, self._clo = chi, clo
 
@@ -325,7 +325,10 @@ class ArcLength:
         dc = _derivative_coefficients(self.curve.coef(start, stop))                  # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
-        return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start)   # (3, d, k)
+        dc = np.ascontiguousarray(dc.transpose(0, 2, 1))                              # (3, d, k)
+        if _KERNEL is not None and dc.shape[1] <= 8:
+            return _CompiledWindow(dc, noise, start, _KERNEL)
+        return _Window(dc, noise, start)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths ``s`` (clipped to [0, total]) → (segment index, local t).
@@ -445,6 +448,21 @@ class _Window:
         np.sqrt(self._pcurv, out=self._pcurv)
         self._pcurv *= half * half
         self._vals = None
+
+    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float):
+        """Samples at exact arc lengths j·step from the starts of pieces meeting this window: piece k
+        starts at ``ps_hi[k] + ps_lo[k]`` from the window start and leaves it at ``end_hi[k] +
+        end_lo[k]``; its candidates are j = first_j[k] … first_j[k] + count[k] − 1, of which those
+        before it leaves are located. Returns (segment, t, k, j) per sample."""
+        total = int(count.sum())
+        which = np.repeat(np.arange(len(count)), count)
+        j = first_j[which] + (np.arange(total) - np.repeat(np.cumsum(count) - count, count))
+        ph, pl = _two_product(j, step)
+        rs, rl = _two_diff(ph, -ps_hi[which])
+        rl += pl + ps_lo[which]
+        inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
+        sg, t = self.locate(rs[inside], rl[inside], atol)
+        return sg, t, which[inside], j[inside]
 
     @property
     def n_panels(self) -> int:
@@ -566,6 +584,32 @@ class _Window:
                 break
         x[idx] = xs
         return x
+
+
+class _CompiledWindow:
+    """:class:`_Window` computed by the compiled kernel: the same panels (split depth first instead of
+    level by level), tables and Newton steps, samples advanced 16 at a time."""
+
+    def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int, kernel):
+        self.stop = offset + dc.shape[2]
+        self.segment_lengths, lseg, pa, pb, self._plen = kernel.panels(dc, noise)
+        self._offset = offset
+        phi, plo = compensated_cumsum(self._plen)
+        self._w = kernel.window(dc, noise, lseg, pa, pb, self._plen, phi, plo)
+
+    @property
+    def n_panels(self) -> int:
+        return len(self._plen)
+
+    def locate(self, s, s_lo, atol: float = np.inf):
+        seg, t = self._w.locate(s, s_lo, atol)
+        seg += self._offset
+        return seg, t
+
+    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float):
+        seg, t, which, j = self._w.step(ps_hi, ps_lo, end_hi, end_lo, first_j, count, step, atol)
+        seg += self._offset
+        return seg, t, which, j
 
 
 # --- sampling -------------------------------------------------------------------------------------

@@ -1,0 +1,468 @@
+/* Compiled kernel of toolpath.arclength: adaptive Gauss-Legendre panels of the speed and the bracketed
+ * Newton inverse of the arc length (paper §7.2, "computed numerically").
+ *
+ * The algorithm is the one documented in toolpath/arclength.py (its numpy form is the fallback when this
+ * file could not be compiled); the tables (nodes, weights, the values -> Chebyshev maps) come from there
+ * through `Consts`, so there is one copy of every constant. Called through ctypes: this file is built as
+ * an extension module only so that setuptools compiles it at install time; the module has no methods.
+ *
+ * Layouts (all C-contiguous doubles):
+ *   dc     derivative coefficients C'(t) = d0 + d1 t + d2 t^2, coordinate-major: dc[(q*dim + c)*m + i]
+ *   table  per panel, TABW doubles: the F series (NF), then per knot interval F0, 1/w, A0..A3 (6*NK),
+ *          the running maximum of F at the knots (NK), and tol, curv (2)
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("no-math-errno")   /* sqrt of a sum of squares: no errno branch, so it vectorizes */
+#endif
+
+#define NN 41                 /* Gauss-Legendre nodes of a panel: a Chebyshev series of degree 40 */
+#define NF 42                 /* terms of F, the integral of that series */
+#define NK 8                  /* knot intervals of the inverse guess per panel */
+#define MAXDIM 8
+#define STACK 512             /* > max panels per segment + 2 */
+#define BLK 16                /* samples advanced in lockstep (independent chains fill the pipeline) */
+#define T_F 0
+#define T_F0 (NF)
+#define T_IW (NF + NK)
+#define T_A (NF + 2 * NK)     /* A0..A3: 4*NK */
+#define T_MONO (NF + 6 * NK)
+#define T_TOL (NF + 7 * NK)
+#define T_CURV (T_TOL + 1)
+#define TABW (T_CURV + 1)
+#define TCOLS (NF + 2 * (NK + 1))  /* 60 = 5 blocks of 12 */
+
+typedef struct {
+    const double *nodes;      /* NN, ascending in [-1, 1] */
+    const double *panel_rows; /* NN x 4: values -> c0, c_{N-1}, c_N of the speed series, the Gauss rule */
+    const double *table_rows; /* NN x TCOLS: values (times half) -> F series (NF), F and speed at knots */
+    const double *kx;         /* NK+1 knots in [-1, 1] */
+    double tail;              /* accept a panel when its last coefficients are below tail * c0 + noise */
+    double min_width;         /* ... or when it is this narrow */
+    int64_t max_depth;        /* ... or this deep */
+    int64_t max_panels;       /* panels per segment at most */
+    int64_t truncated;        /* terms of F in the first, cheap Newton step */
+} Consts;
+
+static const double EPS = 2.220446049250313e-16;
+
+/* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint. The
+ * node loop is innermost, so it runs on vector registers. */
+static void node_speeds(const double *restrict dc, int64_t m, int64_t dim, int64_t i, double a, double b,
+                        const double *restrict nodes, double *restrict v)
+{
+    double c = 0.5 * (a + b), h = 0.5 * (b - a);
+    for (int n = 0; n < NN; n++)
+        v[n] = 0.0;
+    for (int64_t k = 0; k < dim; k++) {
+        double d0 = dc[k * m + i], d1 = dc[(dim + k) * m + i], d2 = dc[(2 * dim + k) * m + i];
+        double g = d2 * c;
+        double e2 = d2 * (h * h), e1 = (d1 + 2.0 * g) * h, e0 = (g + d1) * c + d0;
+        for (int n = 0; n < NN; n++) {
+            double D = e0 + nodes[n] * (e1 + nodes[n] * e2);
+            v[n] += D * D;
+        }
+    }
+    for (int n = 0; n < NN; n++)
+        v[n] = sqrt(v[n]);
+}
+
+/* out = v @ M for v (NN) and M (NN x ncol, ncol a multiple of 4 up to 12 per block): the columns of a
+ * block are accumulated in registers (an accumulator array in memory would make every step a store). */
+static inline void rowcomb4(const double *restrict v, const double *restrict M, int ncol, int c0,
+                            double *restrict out)
+{
+    double a[8] = {0};                 /* two sets of accumulators, even and odd rows: twice the chains */
+    int n = 0;
+    for (; n + 1 < NN; n += 2) {
+        const double *r0 = M + n * ncol + c0, *r1 = r0 + ncol;
+#pragma GCC unroll 4
+        for (int k = 0; k < 4; k++) {
+            a[k] += v[n] * r0[k];
+            a[4 + k] += v[n + 1] * r1[k];
+        }
+    }
+    for (int k = 0; k < 4; k++)
+        out[c0 + k] = (a[k] + (n < NN ? v[n] * M[n * ncol + c0 + k] : 0.0)) + a[4 + k];
+}
+
+static inline void rowcomb12(const double *restrict v, const double *restrict M, int ncol, int c0,
+                             double *restrict out)
+{
+    double a[12] = {0};
+    for (int n = 0; n < NN; n++) {
+        const double *row = M + n * ncol + c0;
+        double vn = v[n];
+        for (int k = 0; k < 12; k++)
+            a[k] += vn * row[k];
+    }
+    for (int k = 0; k < 12; k++)
+        out[c0 + k] = a[k];
+}
+
+/* Adaptive panels of m segments: the accepted panels (segment, a, b, length) in order of segment and a,
+ * and every segment's length (the sum of its panels). Returns the panel count (at most max_panels * m).
+ * A panel is split at its slowest node, kept within its middle 80%, depth first, left half first. */
+int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
+                  double *seglen, int64_t *pseg, double *pa, double *pb, double *plen)
+{
+    int64_t P = 0;
+    double v[NN], sa[STACK], sb[STACK];
+    int64_t sd[STACK];
+    for (int64_t i = 0; i < m; i++) {
+        int64_t top = 0, count = 0;
+        double L = 0.0;
+        sa[0] = 0.0; sb[0] = 1.0; sd[0] = 0; top = 1;
+        while (top) {
+            top--;
+            double a = sa[top], b = sb[top];
+            int64_t depth = sd[top];
+            node_speeds(dc, m, dim, i, a, b, K->nodes, v);
+            double c[4];
+            rowcomb4(v, K->panel_rows, 4, 0, c);
+            int ok = fmax(fabs(c[1]), fabs(c[2])) <= K->tail * fabs(c[0]) + noise[i];
+            ok |= (b - a) <= K->min_width;
+            ok |= depth >= K->max_depth || count + top + 2 > K->max_panels;
+            if (ok) {
+                double len = (0.5 * (b - a)) * c[3];
+                pseg[P] = i; pa[P] = a; pb[P] = b; plen[P] = len;
+                P++; count++;
+                L += len;
+            } else {
+                int best = 0;
+                for (int n = 1; n < NN; n++)
+                    if (v[n] < v[best]) best = n;
+                double frac = 0.5 * (K->nodes[best] + 1.0);
+                frac = frac < 0.1 ? 0.1 : (frac > 0.9 ? 0.9 : frac);
+                double mid = a + (b - a) * frac;
+                sa[top] = mid; sb[top] = b; sd[top] = depth + 1; top++;
+                sa[top] = a; sb[top] = mid; sd[top] = depth + 1; top++;
+            }
+        }
+        seglen[i] = L;
+    }
+    return P;
+}
+
+/* The inverse's table of panel p (see the layout above and arclength._Window._inverse_tables). */
+static void build_table(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
+                        int64_t seg, double a, double b, double plen, double *T)
+{
+    double v[NN], out[TCOLS];
+    double half = 0.5 * (b - a);
+    node_speeds(dc, m, dim, seg, a, b, K->nodes, v);
+    for (int n = 0; n < NN; n++)
+        v[n] *= half;                                 /* dF/dx at the nodes, x in [-1, 1] */
+    for (int c0 = 0; c0 < TCOLS; c0 += 12)
+        rowcomb12(v, K->table_rows, TCOLS, c0, out);
+    for (int k = 0; k < NF; k++)
+        T[T_F + k] = out[k];
+    const double *kF = out + NF, *kV = out + NF + NK + 1;
+    double mono = -INFINITY;
+    for (int j = 0; j < NK; j++) {
+        /* Monotone cubic Hermite of x(sigma) through F(X_j) with slopes 1/F'(X_j), clipped to
+         * [0, 3 * secant] (Fritsch-Carlson); fmin/fmax map a zero speed and 0/0 to 3 (only when w = 0). */
+        double w = kF[j + 1] - kF[j], dX = K->kx[j + 1] - K->kx[j];
+        double m0 = fmax(fmin(w / (dX * kV[j]), 3.0), 0.0);
+        double m1 = fmax(fmin(w / (dX * kV[j + 1]), 3.0), 0.0);
+        T[T_F0 + j] = kF[j];
+        T[T_IW + j] = w > 0 ? 1.0 / w : 0.0;
+        T[T_A + j] = K->kx[j];
+        T[T_A + NK + j] = m0 * dX;
+        T[T_A + 2 * NK + j] = (3.0 - 2.0 * m0 - m1) * dX;
+        T[T_A + 3 * NK + j] = (m0 + m1 - 2.0) * dX;
+        mono = fmax(mono, kF[j]);
+        T[T_MONO + j] = mono;
+    }
+    T[T_TOL] = 1e-12 * plen + noise[seg] * half + 1e-300;
+    /* |F''(x)| <= half^2 * max |C''| on the panel (C'' = d1 + 2 d2 t is linear: its largest length is at
+     * an end): bounds the residual 1/2 F'' dx^2 that a Newton step leaves. */
+    double qa = 0.0, qb = 0.0;
+    for (int64_t k = 0; k < dim; k++) {
+        double d1 = dc[(dim + k) * m + seg], d2 = dc[(2 * dim + k) * m + seg];
+        double ca = d1 + 2.0 * a * d2, cb = d1 + 2.0 * b * d2;
+        qa += ca * ca;
+        qb += cb * cb;
+    }
+    T[T_CURV] = sqrt(fmax(qa, qb)) * half * half;
+}
+
+static inline double clip(double x, double lo, double hi)
+{
+    return x < lo ? lo : (x > hi ? hi : x);
+}
+
+static inline double speed(const double *dc, int64_t m, int64_t dim, int64_t i, double t)
+{
+    double s = 0.0;
+    for (int64_t k = 0; k < dim; k++) {
+        double D = (dc[(2 * dim + k) * m + i] * t + dc[(dim + k) * m + i]) * t + dc[k * m + i];
+        s += D * D;
+    }
+    return sqrt(s);
+}
+
+static inline double clenshaw(const double *c, int64_t terms, double x)
+{
+    double b1 = 0.0, b2 = 0.0, x2 = 2.0 * x;
+    for (int64_t k = terms - 1; k > 0; k--) {
+        double t = c[k] + x2 * b1 - b2;
+        b2 = b1;
+        b1 = t;
+    }
+    return c[0] + x * b1 - b2;
+}
+
+/* Sum_k c_j[k] T_k(x_j) for 8 samples at once: the k loop outside and the 8 chains in registers, so that
+ * they overlap in the pipeline (one Clenshaw alone is latency bound). c_k - b2 does not wait for b1. */
+static inline void clenshaw8(const double *const *c, int64_t terms, const double *x, double *out)
+{
+    double b1[8], b2[8], x2[8];
+#pragma GCC unroll 8
+    for (int j = 0; j < 8; j++) {
+        b1[j] = b2[j] = 0.0;
+        x2[j] = 2.0 * x[j];
+    }
+    for (int64_t k = terms - 1; k > 0; k--) {
+#pragma GCC unroll 8
+        for (int j = 0; j < 8; j++) {
+            double t = (c[j][k] - b2[j]) + x2[j] * b1[j];
+            b2[j] = b1[j];
+            b1[j] = t;
+        }
+    }
+#pragma GCC unroll 8
+    for (int j = 0; j < 8; j++)
+        out[j] = (c[j][0] - b2[j]) + x[j] * b1[j];
+}
+
+/* clenshaw8 over a block of nb <= BLK samples (a short last group repeats its first sample). */
+static void clenshaw_block(const double *const *c, int64_t terms, const double *x, double *out, int nb)
+{
+    for (int g = 0; g < nb; g += 8) {
+        if (nb - g >= 8) {
+            clenshaw8(c + g, terms, x + g, out + g);
+            continue;
+        }
+        const double *cc[8];
+        double xx[8], oo[8];
+        for (int j = 0; j < 8; j++) {
+            int q = g + j < nb ? g + j : g;
+            cc[j] = c[q];
+            xx[j] = x[q];
+        }
+        clenshaw8(cc, terms, xx, oo);
+        for (int j = 0; g + j < nb; j++)
+            out[g + j] = oo[j];
+    }
+}
+
+/* The panel holding window-relative arc length s: the last p with phi[p] <= s (0 if none), trying the
+ * previous answer and its successor first (samples usually come sorted). */
+static int64_t find_panel(const double *phi, int64_t P, double s, int64_t hint)
+{
+    if (hint >= 0 && hint < P && phi[hint] <= s) {
+        if (hint == P - 1 || s < phi[hint + 1])
+            return hint;
+        if (hint + 1 == P - 1 || s < phi[hint + 2])
+            return hint + 1;
+    }
+    int64_t lo = 0, hi = P;                        /* first index with phi > s, in [lo, hi] */
+    while (lo < hi) {
+        int64_t mid = lo + (hi - lo) / 2;
+        if (phi[mid] <= s) lo = mid + 1; else hi = mid;
+    }
+    return lo > 0 ? lo - 1 : 0;
+}
+
+/* What locating samples in one window needs: its panels, and a direct-mapped cache of panel tables
+ * (samples usually come sorted, so a table is built once; the cache lives on the stack of the call:
+ * no fresh memory, which costs more here than building the tables). */
+#define CACHE 64
+typedef struct {
+    const double *dc, *noise;
+    int64_t m, dim;
+    const Consts *K;
+    int64_t P;
+    const int64_t *pseg;
+    const double *pa, *pb, *plen, *phi, *plo;
+    double atol;
+    int64_t max_iter, hint, block;
+    int64_t slot_panel[CACHE], slot_block[CACHE];
+    double tables[CACHE][TABW];
+} Window;
+
+static void window_init(Window *W, const double *dc, int64_t m, int64_t dim, const double *noise,
+                        const Consts *K, int64_t P, const int64_t *pseg, const double *pa, const double *pb,
+                        const double *plen, const double *phi, const double *plo, double atol,
+                        int64_t max_iter)
+{
+    W->dc = dc; W->m = m; W->dim = dim; W->noise = noise; W->K = K; W->P = P; W->pseg = pseg;
+    W->pa = pa; W->pb = pb; W->plen = plen; W->phi = phi; W->plo = plo; W->atol = atol;
+    W->max_iter = max_iter; W->hint = 0; W->block = 0;
+    for (int k = 0; k < CACHE; k++)
+        W->slot_panel[k] = W->slot_block[k] = -1;
+}
+
+/* Up to nb samples s + s_lo (pairs, from the window start) -> (local segment, t); returns how many were
+ * done (fewer when two panels of one block would share a cache slot). The residual of F(x) = r on the
+ * panel is brought below tol = 1e-12 of the panel length (plus the rounding level of the speed) and,
+ * when atol is finite, below atol + 8 eps * panel length. Newton steps leave the bracket [lo, hi] only
+ * to become bisections, and iterations are capped at max_iter, so a vanishing speed (a cusp at
+ * alpha != 1/2) can neither hang nor give NaN. */
+static int locate_block(Window *W, const double *s, const double *s_lo, int nb, int64_t *out_seg,
+                        double *out_t)
+{
+    const double *dc = W->dc;
+    int64_t m = W->m, dim = W->dim;
+    int64_t p[BLK];
+    double x[BLK], r[BLK], tol[BLK], f[BLK], half[BLK], a[BLK];
+    const double *T[BLK], *F[BLK];
+    W->block++;
+    for (int j = 0; j < nb; j++) {
+        double si = s[j];
+        int64_t q = W->hint = find_panel(W->phi, W->P, si, W->hint);
+        int slot = (int)(q % CACHE);
+        if (W->slot_panel[slot] != q) {
+            if (W->slot_block[slot] == W->block) {        /* taken by another panel of this block */
+                nb = j;
+                break;
+            }
+            build_table(dc, m, dim, W->noise, W->K, W->pseg[q], W->pa[q], W->pb[q], W->plen[q],
+                        W->tables[slot]);
+            W->slot_panel[slot] = q;
+        }
+        W->slot_block[slot] = W->block;
+        const double *Tq = T[j] = W->tables[slot];
+        double rr = clip((si - W->phi[q]) + (s_lo[j] - W->plo[q]), 0.0, W->plen[q]);
+        int kn = 0;                                    /* the knot interval: last one starting <= r */
+        while (kn + 1 < NK && Tq[T_MONO + kn + 1] <= rr)
+            kn++;
+        double th = clip((rr - Tq[T_F0 + kn]) * Tq[T_IW + kn], 0.0, 1.0);
+        const double *A = Tq + T_A + kn;
+        double xg = ((A[3 * NK] * th + A[2 * NK]) * th + A[NK]) * th + A[0];
+        p[j] = q;
+        x[j] = clip(xg, -1.0, 1.0);
+        r[j] = rr;
+        F[j] = Tq + T_F;
+        a[j] = W->pa[q];
+        half[j] = 0.5 * (W->pb[q] - W->pa[q]);
+        tol[j] = Tq[T_TOL];
+        if (isfinite(W->atol))
+            tol[j] = fmin(tol[j], W->atol + 8.0 * EPS * W->plen[q]);
+    }
+    /* One cheap step on the series truncated to half its degree (its root is within ~1e-7 of F's). */
+    clenshaw_block(F, W->K->truncated, x, f, nb);
+    for (int j = 0; j < nb; j++) {
+        double v = speed(dc, m, dim, W->pseg[p[j]], a[j] + half[j] * (x[j] + 1.0)) * half[j];
+        double xn = x[j] - (f[j] - r[j]) / v;
+        if (isfinite(xn))
+            x[j] = clip(xn, -1.0, 1.0);
+    }
+    /* Full steps; a step is final without re-check when curv * dx^2 <= tol (the residual it leaves). */
+    clenshaw_block(F, NF, x, f, nb);
+    for (int j = 0; j < nb; j++) {
+        int64_t i = W->pseg[p[j]];
+        double fj = f[j] - r[j], xj = x[j], curv = T[j][T_CURV];
+        double lo = -1.0, hi = 1.0;
+        int final = fabs(fj) <= tol[j];
+        for (int64_t it = 0; !final && it <= W->max_iter; it++) {
+            if (it > 0) {
+                fj = clenshaw(F[j], NF, xj) - r[j];
+                if (fabs(fj) <= tol[j])
+                    break;
+            }
+            if (fj < 0) lo = xj; else hi = xj;
+            double dx = fj / (speed(dc, m, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j]);
+            double raw = xj - dx;
+            double xn = clip(raw, -1.0, 1.0);       /* F(-1) = 0 <= r <= F(1): the ends are valid */
+            int inside = isfinite(xn) && xn >= lo && xn <= hi;
+            xj = inside ? xn : 0.5 * (lo + hi);
+            final = (inside && xn == raw && dx * dx * curv <= tol[j]) || (hi - lo) <= 4 * EPS;
+        }
+        out_seg[j] = i;
+        out_t[j] = a[j] + half[j] * (xj + 1.0);
+    }
+    return nb;
+}
+
+#define WINDOW_ARGS const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K, \
+    int64_t P, const int64_t *pseg, const double *pa, const double *pb, const double *plen, \
+    const double *phi, const double *plo
+#define WINDOW_INIT(W, atol, max_iter) \
+    window_init(&W, dc, m, dim, noise, K, P, pseg, pa, pb, plen, phi, plo, atol, max_iter)
+
+/* n arc lengths s + s_lo from the window start -> (local segment, t). */
+void tp_locate(WINDOW_ARGS, int64_t n, const double *s, const double *s_lo, double atol,
+               int64_t max_iter, int64_t *out_seg, double *out_t)
+{
+    Window W;
+    WINDOW_INIT(W, atol, max_iter);
+    for (int64_t done = 0; done < n;) {
+        int nb = (int)(n - done < BLK ? n - done : BLK);
+        done += locate_block(&W, s + done, s_lo + done, nb, out_seg + done, out_t + done);
+    }
+}
+
+/* s = a*b as p + e exactly (Dekker's splitting, no FMA needed; the file must not be built with
+ * contraction into FMA, which x86-64's baseline does not have). */
+static inline void two_product(double a, double b, double *p, double *e)
+{
+    const double split = 134217729.0;
+    *p = a * b;
+    double ca = split * a, ah = ca - (ca - a), al = a - ah;
+    double cb = split * b, bh = cb - (cb - b), bl = b - bh;
+    *e = ((ah * bh - *p) + ah * bl + al * bh) + al * bl;
+}
+
+/* The samples at exact arc lengths j*step from the start of each of the pieces meeting this window:
+ * piece k starts at ps_hi[k] + ps_lo[k] from the window start and leaves it at end_hi[k] + end_lo[k];
+ * its samples j = first_j[k], first_j[k] + 1, ... (at most count[k]) are those before it leaves. Writes
+ * (local segment, t, k, j) per sample and returns how many. */
+int64_t tp_step(WINDOW_ARGS, int64_t npieces, const double *ps_hi, const double *ps_lo,
+                const double *end_hi, const double *end_lo, const double *first_j, const int64_t *count,
+                double step, double atol, int64_t max_iter,
+                int64_t *out_seg, double *out_t, int64_t *out_piece, double *out_j)
+{
+    Window W;
+    WINDOW_INIT(W, atol, max_iter);
+    double s[BLK], s_lo[BLK];
+    int64_t n = 0;
+    int nb = 0;
+    for (int64_t k = 0; k < npieces; k++) {
+        for (int64_t c = 0; c < count[k]; c++) {
+            double jj = first_j[k] + (double)c, ph, pl;
+            two_product(jj, step, &ph, &pl);
+            double rs = ph + ps_hi[k];                  /* TwoSum(ph, ps_hi) */
+            double bb = rs - ph;
+            double rl = ((ph - (rs - bb)) + (ps_hi[k] - bb)) + (pl + ps_lo[k]);
+            if (!((rs - end_hi[k]) + (rl - end_lo[k]) < 0.0))
+                break;
+            s[nb] = rs; s_lo[nb] = rl;
+            out_piece[n + nb] = k; out_j[n + nb] = jj;
+            if (++nb == BLK) {
+                int done = 0;
+                while (done < nb)
+                    done += locate_block(&W, s + done, s_lo + done, nb - done, out_seg + n + done,
+                                         out_t + n + done);
+                n += nb;
+                nb = 0;
+            }
+        }
+    }
+    for (int done = 0; done < nb;)
+        done += locate_block(&W, s + done, s_lo + done, nb - done, out_seg + n + done, out_t + n + done);
+    return n + nb;
+}
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_arckernel",
+                                    "C kernel of toolpath.arclength, called through ctypes.", -1, NULL};
+
+PyMODINIT_FUNC PyInit__arckernel(void)
+{
+    return PyModule_Create(&module);
+}

@@ -1,0 +1,113 @@
+"""The compiled arc-length kernel, ``toolpath/_arckernel.c``, called through ctypes.
+
+``load(...)`` returns a :class:`Kernel`, or ``None`` where the C file was not compiled at install time
+(setuptools builds it as an optional extension; without a C compiler the package installs without it and
+:mod:`toolpath.arclength` uses its numpy form of the same algorithm). ``TOOLPATH_NO_KERNEL=1`` forces the
+numpy form.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+
+_P = ctypes.c_void_p
+_I = ctypes.c_int64
+_D = ctypes.c_double
+
+
+class _Consts(ctypes.Structure):
+    _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_rows", _P), ("kx", _P), ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I),
+                ("truncated", _I)]
+
+
+TABLE_WIDTH = 42 + 7 * 8 + 2          # doubles per panel table (TABW in the C file)
+
+
+def _ptr(a: np.ndarray) -> int:
+    return a.ctypes.data
+
+
+class Kernel:
+    """The C functions with the constants of :mod:`toolpath.arclength` bound (kept alive here)."""
+
+    def __init__(self, lib, *, nodes, weights, test, to_f, to_kf, to_kv, kx, tail, min_width,
+                 max_depth, max_panels, truncated):
+        self._arrays = [np.ascontiguousarray(a, dtype=float) for a in
+                        (nodes, np.column_stack([test, weights]), np.hstack([to_f, to_kf, to_kv]), kx)]
+        if [a.shape for a in self._arrays] != [(41,), (41, 4), (41, 60), (9,)]:
+            raise ValueError("arc-length tables do not match the compiled kernel")
+        self._consts = _Consts(*map(_ptr, self._arrays), tail, min_width, max_depth, max_panels, truncated)
+        self.max_panels = max_panels
+        lib.tp_panels.restype = _I
+        lib.tp_panels.argtypes = [_P, _I, _I, _P, _P, _P, _P, _P, _P, _P]
+        window = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P]     # WINDOW_ARGS of the C file
+        lib.tp_locate.restype = None
+        lib.tp_locate.argtypes = window + [_I, _P, _P, _D, _I, _P, _P]
+        lib.tp_step.restype = _I
+        lib.tp_step.argtypes = window + [_I, _P, _P, _P, _P, _P, _P, _D, _D, _I, _P, _P, _P, _P]
+        self._lib = lib
+
+    def panels(self, dc: np.ndarray, noise: np.ndarray):
+        """Adaptive panels of the segments with derivative coefficients ``dc`` (3, dim, m), C order:
+        (segment lengths (m,), panel segment, a, b, length), panels in order of segment and a."""
+        _, dim, m = dc.shape
+        assert dc.flags.c_contiguous and dc.dtype == float and noise.flags.c_contiguous
+        cap = self.max_panels * m
+        seglen = np.empty(m)
+        pseg = np.empty(cap, dtype=np.int64)
+        pa, pb, plen = np.empty(cap), np.empty(cap), np.empty(cap)
+        n = self._lib.tp_panels(_ptr(dc), m, dim, _ptr(noise), ctypes.byref(self._consts), _ptr(seglen),
+                                _ptr(pseg), _ptr(pa), _ptr(pb), _ptr(plen))
+        return seglen, pseg[:n].copy(), pa[:n].copy(), pb[:n].copy(), plen[:n].copy()
+
+    def window(self, dc, noise, pseg, pa, pb, plen, phi, plo) -> "_Window":
+        """The panels of one window, for :meth:`_Window.locate` and :meth:`_Window.step`."""
+        return _Window(self, dc, noise, pseg, pa, pb, plen, phi, plo)
+
+
+class _Window:
+    def __init__(self, kernel, dc, noise, pseg, pa, pb, plen, phi, plo):
+        arrays = (dc, noise, pseg, pa, pb, plen, phi, plo)
+        assert all(a.flags.c_contiguous for a in arrays) and pseg.dtype == np.int64
+        self._lib = kernel._lib
+        self._keep = arrays
+        _, dim, m = dc.shape
+        self._args = (_ptr(dc), m, dim, _ptr(noise), ctypes.byref(kernel._consts), len(pa), _ptr(pseg),
+                      _ptr(pa), _ptr(pb), _ptr(plen), _ptr(phi), _ptr(plo))
+
+    def locate(self, s, s_lo, atol: float, max_iter: int = 60):
+        """Window-relative arc lengths ``s + s_lo`` → (local segment, t); see ``tp_locate``."""
+        s = np.ascontiguousarray(s, dtype=float)
+        s_lo = np.ascontiguousarray(s_lo, dtype=float)
+        seg = np.empty(len(s), dtype=np.int64)
+        t = np.empty(len(s))
+        self._lib.tp_locate(*self._args, len(s), _ptr(s), _ptr(s_lo), float(atol), max_iter,
+                            _ptr(seg), _ptr(t))
+        return seg, t
+
+    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float,
+             max_iter: int = 60):
+        """Samples at arc lengths j·step of the pieces meeting the window; see ``tp_step``: returns
+        (local segment, t, piece (index into the arguments), j)."""
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (ps_hi, ps_lo, end_hi, end_lo, first_j)]
+        count = np.ascontiguousarray(count, dtype=np.int64)
+        cap = int(count.sum())
+        seg, piece = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
+        t, j = np.empty(cap), np.empty(cap)
+        n = self._lib.tp_step(*self._args, len(count), *map(_ptr, arrays), _ptr(count), float(step),
+                              float(atol), max_iter, _ptr(seg), _ptr(t), _ptr(piece), _ptr(j))
+        return seg[:n], t[:n], piece[:n], j[:n]
+
+
+def load(**constants) -> Kernel | None:
+    """The compiled kernel with ``constants`` bound, or None (not built, or TOOLPATH_NO_KERNEL=1)."""
+    if os.environ.get("TOOLPATH_NO_KERNEL", "") not in ("", "0"):
+        return None
+    try:
+        from toolpath import _arckernel
+    except ImportError:
+        return None
+    return Kernel(ctypes.CDLL(_arckernel.__file__), **constants)
