@@ -20,9 +20,17 @@
 #pragma GCC optimize("no-math-errno")   /* sqrt of a sum of squares: no errno branch, so it vectorizes */
 #endif
 
+/* The hot loops run on vectors; where the CPU has AVX2 they are twice as wide (same operations in the
+ * same order, so the same results; no FMA). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define VECTOR_CLONES
+#endif
+
 #define NN 41                 /* Gauss-Legendre nodes of a panel: a Chebyshev series of degree 40 */
 #define NF 42                 /* terms of F, the integral of that series */
-#define NK 8                  /* knot intervals of the inverse guess per panel */
+#define NK 7                  /* knot intervals of the inverse guess per panel */
 #define MAXDIM 8
 #define STACK 512             /* > max panels per segment + 2 */
 #define BLK 16                /* samples advanced in lockstep (independent chains fill the pipeline) */
@@ -34,12 +42,12 @@
 #define T_TOL (NF + 7 * NK)
 #define T_CURV (T_TOL + 1)
 #define TABW (T_CURV + 1)
-#define TCOLS (NF + 2 * (NK + 1))  /* 60 = 5 blocks of 12 */
+#define TCOLS (NF + NK - 1)       /* the F series and F at the inner knots: 48 = 3 blocks of 16 */
 
 typedef struct {
     const double *nodes;      /* NN, ascending in [-1, 1] */
     const double *panel_rows; /* NN x 4: values -> c0, c_{N-1}, c_N of the speed series, the Gauss rule */
-    const double *table_rows; /* NN x TCOLS: values (times half) -> F series (NF), F and speed at knots */
+    const double *table_rows; /* NN x TCOLS: values (times half) -> F series (NF), F at the inner knots */
     const double *kx;         /* NK+1 knots in [-1, 1] */
     double tail;              /* accept a panel when its last coefficients are below tail * c0 + noise */
     double min_width;         /* ... or when it is this narrow */
@@ -47,6 +55,12 @@ typedef struct {
     int64_t max_panels;       /* panels per segment at most */
     int64_t truncated;        /* terms of F in the first, cheap Newton step */
 } Consts;
+
+/* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
+int64_t tp_abi(void)
+{
+    return 2;
+}
 
 static const double EPS = 2.220446049250313e-16;
 
@@ -90,25 +104,29 @@ static inline void rowcomb4(const double *restrict v, const double *restrict M, 
         out[c0 + k] = (a[k] + (n < NN ? v[n] * M[n * ncol + c0 + k] : 0.0)) + a[4 + k];
 }
 
-static inline void rowcomb12(const double *restrict v, const double *restrict M, int ncol, int c0,
+static inline void rowcomb16(const double *restrict v, const double *restrict M, int ncol, int c0,
                              double *restrict out)
 {
-    double a[12] = {0};
+    double a[16] = {0};
     for (int n = 0; n < NN; n++) {
         const double *row = M + n * ncol + c0;
         double vn = v[n];
-        for (int k = 0; k < 12; k++)
+        for (int k = 0; k < 16; k++)
             a[k] += vn * row[k];
     }
-    for (int k = 0; k < 12; k++)
+    for (int k = 0; k < 16; k++)
         out[c0 + k] = a[k];
 }
 
-/* Adaptive panels of m segments: the accepted panels (segment, a, b, length) in order of segment and a,
- * and every segment's length (the sum of its panels). Returns the panel count (at most max_panels * m).
- * A panel is split at its slowest node, kept within its middle 80%, depth first, left half first. */
+/* Adaptive panels of m segments: the accepted panels (segment, a, b, length, speeds at the nodes) in
+ * order of segment and a, and every segment's length (the sum of its panels). Returns the panel count,
+ * at most max_panels * m; only the first cap panels are written (call again with more room if the
+ * count exceeds it). A panel is split at its slowest node, kept within its middle 80%, depth first,
+ * left half first. */
+VECTOR_CLONES
 int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
-                  double *seglen, int64_t *pseg, double *pa, double *pb, double *plen)
+                  int64_t cap, double *seglen, int64_t *pseg, double *pa, double *pb, double *plen,
+                  double *pv)
 {
     int64_t P = 0;
     double v[NN], sa[STACK], sb[STACK];
@@ -124,12 +142,17 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
             node_speeds(dc, m, dim, i, a, b, K->nodes, v);
             double c[4];
             rowcomb4(v, K->panel_rows, 4, 0, c);
-            int ok = fmax(fabs(c[1]), fabs(c[2])) <= K->tail * fabs(c[0]) + noise[i];
+            double t1 = fabs(c[1]), t2 = fabs(c[2]);
+            int ok = (t1 > t2 ? t1 : t2) <= K->tail * fabs(c[0]) + noise[i];
             ok |= (b - a) <= K->min_width;
             ok |= depth >= K->max_depth || count + top + 2 > K->max_panels;
             if (ok) {
                 double len = (0.5 * (b - a)) * c[3];
-                pseg[P] = i; pa[P] = a; pb[P] = b; plen[P] = len;
+                if (P < cap) {
+                    pseg[P] = i; pa[P] = a; pb[P] = b; plen[P] = len;
+                    for (int n = 0; n < NN; n++)
+                        pv[P * NN + n] = v[n];
+                }
                 P++; count++;
                 L += len;
             } else {
@@ -148,34 +171,56 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
     return P;
 }
 
-/* The inverse's table of panel p (see the layout above and arclength._Window._inverse_tables). */
-static void build_table(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
-                        int64_t seg, double a, double b, double plen, double *T)
+static inline double speed(const double *dc, int64_t m, int64_t dim, int64_t i, double t)
 {
-    double v[NN], out[TCOLS];
+    double s = 0.0;
+    for (int64_t k = 0; k < dim; k++) {
+        double D = (dc[(2 * dim + k) * m + i] * t + dc[(dim + k) * m + i]) * t + dc[k * m + i];
+        s += D * D;
+    }
+    return sqrt(s);
+}
+
+/* fmax(fmin(q, 3), 0) as numpy has it (NaN -> 3), inlined. */
+static inline double slope(double q)
+{
+    q = q < 3.0 ? q : 3.0;
+    return q > 0.0 ? q : 0.0;
+}
+
+/* The inverse's table of a panel of segment seg from the speeds v at its nodes (see the layout above and
+ * arclength._Window._inverse_tables; the speeds at the knots are evaluated, not interpolated). */
+VECTOR_CLONES
+static void build_table(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
+                        int64_t seg, double a, double b, double plen, const double *pv, double *T)
+{
+    double v[NN], out[TCOLS], kF[NK + 1], kV[NK + 1];
     double half = 0.5 * (b - a);
-    node_speeds(dc, m, dim, seg, a, b, K->nodes, v);
     for (int n = 0; n < NN; n++)
-        v[n] *= half;                                 /* dF/dx at the nodes, x in [-1, 1] */
-    for (int c0 = 0; c0 < TCOLS; c0 += 12)
-        rowcomb12(v, K->table_rows, TCOLS, c0, out);
+        v[n] = pv[n] * half;                          /* dF/dx at the nodes, x in [-1, 1] */
+    for (int c0 = 0; c0 < TCOLS; c0 += 16)
+        rowcomb16(v, K->table_rows, TCOLS, c0, out);
     for (int k = 0; k < NF; k++)
         T[T_F + k] = out[k];
-    const double *kF = out + NF, *kV = out + NF + NK + 1;
+    kF[0] = 0.0;                                      /* F(-1) = 0 and F(1) = the panel length */
+    kF[NK] = plen;
+    for (int j = 1; j < NK; j++)
+        kF[j] = out[NF + j - 1];
+    for (int j = 0; j <= NK; j++)
+        kV[j] = speed(dc, m, dim, seg, a + half * (K->kx[j] + 1.0)) * half;
     double mono = -INFINITY;
     for (int j = 0; j < NK; j++) {
         /* Monotone cubic Hermite of x(sigma) through F(X_j) with slopes 1/F'(X_j), clipped to
          * [0, 3 * secant] (Fritsch-Carlson); fmin/fmax map a zero speed and 0/0 to 3 (only when w = 0). */
         double w = kF[j + 1] - kF[j], dX = K->kx[j + 1] - K->kx[j];
-        double m0 = fmax(fmin(w / (dX * kV[j]), 3.0), 0.0);
-        double m1 = fmax(fmin(w / (dX * kV[j + 1]), 3.0), 0.0);
+        double m0 = slope(w / (dX * kV[j])), m1 = slope(w / (dX * kV[j + 1]));
         T[T_F0 + j] = kF[j];
         T[T_IW + j] = w > 0 ? 1.0 / w : 0.0;
         T[T_A + j] = K->kx[j];
         T[T_A + NK + j] = m0 * dX;
         T[T_A + 2 * NK + j] = (3.0 - 2.0 * m0 - m1) * dX;
         T[T_A + 3 * NK + j] = (m0 + m1 - 2.0) * dX;
-        mono = fmax(mono, kF[j]);
+        mono = kF[j] > mono ? kF[j] : mono;
         T[T_MONO + j] = mono;
     }
     T[T_TOL] = 1e-12 * plen + noise[seg] * half + 1e-300;
@@ -188,22 +233,12 @@ static void build_table(const double *dc, int64_t m, int64_t dim, const double *
         qa += ca * ca;
         qb += cb * cb;
     }
-    T[T_CURV] = sqrt(fmax(qa, qb)) * half * half;
+    T[T_CURV] = sqrt(qa > qb ? qa : qb) * half * half;
 }
 
 static inline double clip(double x, double lo, double hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
-}
-
-static inline double speed(const double *dc, int64_t m, int64_t dim, int64_t i, double t)
-{
-    double s = 0.0;
-    for (int64_t k = 0; k < dim; k++) {
-        double D = (dc[(2 * dim + k) * m + i] * t + dc[(dim + k) * m + i]) * t + dc[k * m + i];
-        s += D * D;
-    }
-    return sqrt(s);
 }
 
 static inline double clenshaw(const double *c, int64_t terms, double x)
@@ -289,7 +324,7 @@ typedef struct {
     const Consts *K;
     int64_t P;
     const int64_t *pseg;
-    const double *pa, *pb, *plen, *phi, *plo;
+    const double *pa, *pb, *plen, *phi, *plo, *pv;
     double atol;
     int64_t max_iter, hint, block;
     int64_t slot_panel[CACHE], slot_block[CACHE];
@@ -298,11 +333,11 @@ typedef struct {
 
 static void window_init(Window *W, const double *dc, int64_t m, int64_t dim, const double *noise,
                         const Consts *K, int64_t P, const int64_t *pseg, const double *pa, const double *pb,
-                        const double *plen, const double *phi, const double *plo, double atol,
-                        int64_t max_iter)
+                        const double *plen, const double *phi, const double *plo, const double *pv,
+                        double atol, int64_t max_iter)
 {
     W->dc = dc; W->m = m; W->dim = dim; W->noise = noise; W->K = K; W->P = P; W->pseg = pseg;
-    W->pa = pa; W->pb = pb; W->plen = plen; W->phi = phi; W->plo = plo; W->atol = atol;
+    W->pa = pa; W->pb = pb; W->plen = plen; W->phi = phi; W->plo = plo; W->pv = pv; W->atol = atol;
     W->max_iter = max_iter; W->hint = 0; W->block = 0;
     for (int k = 0; k < CACHE; k++)
         W->slot_panel[k] = W->slot_block[k] = -1;
@@ -333,7 +368,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
                 break;
             }
             build_table(dc, m, dim, W->noise, W->K, W->pseg[q], W->pa[q], W->pb[q], W->plen[q],
-                        W->tables[slot]);
+                        W->pv + q * NN, W->tables[slot]);
             W->slot_panel[slot] = q;
         }
         W->slot_block[slot] = W->block;
@@ -353,7 +388,10 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
         half[j] = 0.5 * (W->pb[q] - W->pa[q]);
         tol[j] = Tq[T_TOL];
         if (isfinite(W->atol))
-            tol[j] = fmin(tol[j], W->atol + 8.0 * EPS * W->plen[q]);
+        {
+            double cap = W->atol + 8.0 * EPS * W->plen[q];
+            tol[j] = cap < tol[j] ? cap : tol[j];
+        }
     }
     /* One cheap step on the series truncated to half its degree (its root is within ~1e-7 of F's). */
     clenshaw_block(F, W->K->truncated, x, f, nb);
@@ -392,9 +430,9 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
 
 #define WINDOW_ARGS const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K, \
     int64_t P, const int64_t *pseg, const double *pa, const double *pb, const double *plen, \
-    const double *phi, const double *plo
+    const double *phi, const double *plo, const double *pv
 #define WINDOW_INIT(W, atol, max_iter) \
-    window_init(&W, dc, m, dim, noise, K, P, pseg, pa, pb, plen, phi, plo, atol, max_iter)
+    window_init(&W, dc, m, dim, noise, K, P, pseg, pa, pb, plen, phi, plo, pv, atol, max_iter)
 
 /* n arc lengths s + s_lo from the window start -> (local segment, t). */
 void tp_locate(WINDOW_ARGS, int64_t n, const double *s, const double *s_lo, double atol,

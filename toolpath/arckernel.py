@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import warnings
 
 import numpy as np
 
@@ -19,11 +20,13 @@ _D = ctypes.c_double
 
 
 class _Consts(ctypes.Structure):
-    _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_rows", _P), ("kx", _P), ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I),
-                ("truncated", _I)]
+    _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_rows", _P), ("kx", _P), ("tail", _D),
+                ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
 
 
-TABLE_WIDTH = 42 + 7 * 8 + 2          # doubles per panel table (TABW in the C file)
+ABI = 2                               # tp_abi() of the C file this module calls
+NODES = 41                            # NN in the C file
+TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -33,17 +36,16 @@ def _ptr(a: np.ndarray) -> int:
 class Kernel:
     """The C functions with the constants of :mod:`toolpath.arclength` bound (kept alive here)."""
 
-    def __init__(self, lib, *, nodes, weights, test, to_f, to_kf, to_kv, kx, tail, min_width,
-                 max_depth, max_panels, truncated):
-        self._arrays = [np.ascontiguousarray(a, dtype=float) for a in
-                        (nodes, np.column_stack([test, weights]), np.hstack([to_f, to_kf, to_kv]), kx)]
-        if [a.shape for a in self._arrays] != [(41,), (41, 4), (41, 60), (9,)]:
+    def __init__(self, lib, *, nodes, panel_rows, table_rows, kx, tail, min_width, max_depth, max_panels,
+                 truncated):
+        self._arrays = [np.ascontiguousarray(a, dtype=float) for a in (nodes, panel_rows, table_rows, kx)]
+        if [a.shape for a in self._arrays] != TABLE_SHAPES:
             raise ValueError("arc-length tables do not match the compiled kernel")
         self._consts = _Consts(*map(_ptr, self._arrays), tail, min_width, max_depth, max_panels, truncated)
         self.max_panels = max_panels
         lib.tp_panels.restype = _I
-        lib.tp_panels.argtypes = [_P, _I, _I, _P, _P, _P, _P, _P, _P, _P]
-        window = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P]     # WINDOW_ARGS of the C file
+        lib.tp_panels.argtypes = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P]
+        window = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P]     # WINDOW_ARGS of the C file
         lib.tp_locate.restype = None
         lib.tp_locate.argtypes = window + [_I, _P, _P, _D, _I, _P, _P]
         lib.tp_step.restype = _I
@@ -52,31 +54,36 @@ class Kernel:
 
     def panels(self, dc: np.ndarray, noise: np.ndarray):
         """Adaptive panels of the segments with derivative coefficients ``dc`` (3, dim, m), C order:
-        (segment lengths (m,), panel segment, a, b, length), panels in order of segment and a."""
+        (segment lengths (m,), panel segment, a, b, length, speeds at the nodes (P, 41)), panels in
+        order of segment and a."""
         _, dim, m = dc.shape
         assert dc.flags.c_contiguous and dc.dtype == float and noise.flags.c_contiguous
-        cap = self.max_panels * m
-        seglen = np.empty(m)
-        pseg = np.empty(cap, dtype=np.int64)
-        pa, pb, plen = np.empty(cap), np.empty(cap), np.empty(cap)
-        n = self._lib.tp_panels(_ptr(dc), m, dim, _ptr(noise), ctypes.byref(self._consts), _ptr(seglen),
-                                _ptr(pseg), _ptr(pa), _ptr(pb), _ptr(plen))
-        return seglen, pseg[:n].copy(), pa[:n].copy(), pb[:n].copy(), plen[:n].copy()
+        cap = 2 * m + 16                      # typically 1.1–1.6 panels per segment; else once more
+        while True:
+            seglen = np.empty(m)
+            pseg = np.empty(cap, dtype=np.int64)
+            pa, pb, plen = np.empty(cap), np.empty(cap), np.empty(cap)
+            pv = np.empty((cap, NODES))
+            n = self._lib.tp_panels(_ptr(dc), m, dim, _ptr(noise), ctypes.byref(self._consts), cap,
+                                    _ptr(seglen), _ptr(pseg), _ptr(pa), _ptr(pb), _ptr(plen), _ptr(pv))
+            if n <= cap:
+                return seglen, pseg[:n], pa[:n], pb[:n], plen[:n], pv[:n]
+            cap = n
 
-    def window(self, dc, noise, pseg, pa, pb, plen, phi, plo) -> "_Window":
+    def window(self, dc, noise, pseg, pa, pb, plen, phi, plo, pv) -> "_Window":
         """The panels of one window, for :meth:`_Window.locate` and :meth:`_Window.step`."""
-        return _Window(self, dc, noise, pseg, pa, pb, plen, phi, plo)
+        return _Window(self, dc, noise, pseg, pa, pb, plen, phi, plo, pv)
 
 
 class _Window:
-    def __init__(self, kernel, dc, noise, pseg, pa, pb, plen, phi, plo):
-        arrays = (dc, noise, pseg, pa, pb, plen, phi, plo)
+    def __init__(self, kernel, dc, noise, pseg, pa, pb, plen, phi, plo, pv):
+        arrays = (dc, noise, pseg, pa, pb, plen, phi, plo, pv)
         assert all(a.flags.c_contiguous for a in arrays) and pseg.dtype == np.int64
         self._lib = kernel._lib
         self._keep = arrays
         _, dim, m = dc.shape
         self._args = (_ptr(dc), m, dim, _ptr(noise), ctypes.byref(kernel._consts), len(pa), _ptr(pseg),
-                      _ptr(pa), _ptr(pb), _ptr(plen), _ptr(phi), _ptr(plo))
+                      _ptr(pa), _ptr(pb), _ptr(plen), _ptr(phi), _ptr(plo), _ptr(pv))
 
     def locate(self, s, s_lo, atol: float, max_iter: int = 60):
         """Window-relative arc lengths ``s + s_lo`` → (local segment, t); see ``tp_locate``."""
@@ -110,4 +117,10 @@ def load(**constants) -> Kernel | None:
         from toolpath import _arckernel
     except ImportError:
         return None
-    return Kernel(ctypes.CDLL(_arckernel.__file__), **constants)
+    lib = ctypes.CDLL(_arckernel.__file__)
+    lib.tp_abi.restype = _I
+    if lib.tp_abi() != ABI:               # a stale build (an editable install after a C change)
+        warnings.warn(f"toolpath: {_arckernel.__file__} is out of date (rebuild it with "
+                      "`pip install -e .`); using the numpy arc-length code")
+        return None
+    return Kernel(lib, **constants)

@@ -115,7 +115,7 @@ def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
     return coef[0] + x * b1 - b2
 
 
-_KNOTS = 8                             # sub-intervals per panel of the piecewise-cubic inverse guess
+_KNOTS = 7                             # sub-intervals per panel of the piecewise-cubic inverse guess
 _KX = -np.cos(np.pi * np.arange(_KNOTS + 1) / _KNOTS)                            # −1 … 1 (Chebyshev)
 _KX[0], _KX[-1] = -1.0, 1.0
 _KT = np.polynomial.chebyshev.chebvander(_KX, _N + 1).T                          # (N+2, K+1)
@@ -133,9 +133,10 @@ _POWERS = np.vander(_NODES, 3, increasing=True).T                               
 _MAX_PANELS = 64                       # panels per segment at most
 
 # The compiled form of _panels and _Window (toolpath/_arckernel.c), None where it was not built.
-_KERNEL = arckernel.load(nodes=_NODES, weights=_WEIGHTS, test=_TEST, to_f=_VALUES_TO_F, to_kf=_VALUES_TO_KF,
-                         to_kv=_VALUES_TO_KV, kx=_KX, tail=_TAIL, min_width=_MIN_WIDTH,
-                         max_depth=_MAX_DEPTH, max_panels=_MAX_PANELS, truncated=_TRUNCATED)
+_KERNEL = arckernel.load(nodes=_NODES, panel_rows=np.column_stack([_TEST, _WEIGHTS]),
+                         table_rows=np.hstack([_VALUES_TO_F, _VALUES_TO_KF[:, 1:-1]]), kx=_KX,
+                         tail=_TAIL, min_width=_MIN_WIDTH, max_depth=_MAX_DEPTH,
+                         max_panels=_MAX_PANELS, truncated=_TRUNCATED)
 
 
 def _node_speeds(dc: np.ndarray, local: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -592,10 +593,10 @@ class _CompiledWindow:
 
     def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int, kernel):
         self.stop = offset + dc.shape[2]
-        self.segment_lengths, lseg, pa, pb, self._plen = kernel.panels(dc, noise)
+        self.segment_lengths, lseg, pa, pb, self._plen, pv = kernel.panels(dc, noise)
         self._offset = offset
         phi, plo = compensated_cumsum(self._plen)
-        self._w = kernel.window(dc, noise, lseg, pa, pb, self._plen, phi, plo)
+        self._w = kernel.window(dc, noise, lseg, pa, pb, self._plen, phi, plo, pv)
 
     @property
     def n_panels(self) -> int:
