@@ -21,6 +21,11 @@ This module does it numerically, vectorized over all segments and all samples.
   valid. At α ≠ ½ a cusp can make ``v`` vanish (Theorem 1): a step that leaves the bracket or is not
   finite becomes a bisection, and iterations are capped, so there is no hang and no NaN.
 * **Sampling:** :func:`sample_step`, :func:`sample_count`, :func:`sample_tolerance`.
+* **Compiled kernel.** The panels, the inverse's tables and the Newton steps run in C
+  (``toolpath/_arckernel.c`` through :mod:`toolpath.arckernel`) where it was compiled at install; the
+  numpy code here (:func:`_panels`, :class:`_Window`) is the same algorithm and the fallback. The C form
+  splits panels depth first, evaluates the speed at the guess's knots instead of interpolating it, and
+  advances samples 16 at a time; tests hold both to the same references and to each other.
 """
 
 from __future__ import annotations
