@@ -2,6 +2,7 @@
 
     python benchmarks/arclength.py                  # n = 10^3, 10^4, 10^5 and the end-to-end CLI comparison
     python benchmarks/arclength.py --baseline REV   # the same, side by side with toolpath/arclength.py of REV
+    python benchmarks/arclength.py --numpy-form     # also this tree without its compiled kernel
 
 For every seeded 3D random walk (edge lengths varying 100x) the path is sampled at a step S giving about
 10 samples per segment. Columns: "lengths ms", the lengths pass alone (`ArcLength(curve).total`: every
@@ -98,15 +99,27 @@ def exact_errors(curve, step, pts, picks, ref):
     return max(errs)
 
 
-def load_baseline(rev):
-    """toolpath/arclength.py of git revision ``rev`` as a module (it imports the current toolpath.curve)."""
+def load_module(src, name):
+    """Python source of toolpath/arclength.py as a module of its own (it imports the current toolpath)."""
     import importlib.util
-    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:toolpath/arclength.py"],
-                         check=True, capture_output=True, text=True).stdout
-    spec = importlib.util.spec_from_loader("arclength_baseline", loader=None)
+    spec = importlib.util.spec_from_loader(name, loader=None)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod                 # dataclasses look their module up
-    exec(compile(src, f"{rev}:toolpath/arclength.py", "exec"), mod.__dict__)
+    exec(compile(src, name, "exec"), mod.__dict__)
+    return mod
+
+
+def load_baseline(rev):
+    """toolpath/arclength.py of git revision ``rev`` as a module."""
+    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:toolpath/arclength.py"],
+                         check=True, capture_output=True, text=True).stdout
+    return load_module(src, f"{rev}:toolpath/arclength.py")
+
+
+def load_numpy_form():
+    """This tree's toolpath/arclength.py without the compiled kernel (its fallback)."""
+    mod = load_module((ROOT / "toolpath" / "arclength.py").read_text(), "arclength (numpy form)")
+    mod._KERNEL = None
     return mod
 
 
@@ -129,9 +142,13 @@ def main(argv=None):
     ap.add_argument("--baseline", metavar="REV", help="compare with toolpath/arclength.py of this revision")
     ap.add_argument("--sizes", default="1000,10000,100000", help="waypoint counts (comma separated)")
     ap.add_argument("--no-end-to-end", action="store_true")
+    ap.add_argument("--numpy-form", action="store_true",
+                    help="also time this tree without its compiled kernel (the numpy fallback)")
     args = ap.parse_args(argv)
     import toolpath.arclength as current
     versions = [("this tree", current)]
+    if args.numpy_form and current._KERNEL is not None:
+        versions.append(("numpy form", load_numpy_form()))
     if args.baseline:
         versions.insert(0, (f"baseline {args.baseline}", load_baseline(args.baseline)))
     print("| n waypoints | version | samples | lengths ms | toolpath µs/sample | floor µs/sample | ratio | "

@@ -84,8 +84,9 @@ def test_constants_of_section_4():
         assert (r ** (1 - a) / (4 * (1 + r ** a))).max() <= bounds.loose_line_constant(a)
         assert (r ** (1 - a) / (4 * (1 + r ** a))).max() == pytest.approx(bounds.loose_line_constant(a), 1e-6)
     assert bounds.cap_constant(0.5) == 0.0
-    l1_alpha1 = np.sqrt(r * r - r ** 4) / (3 * r * (1 + r))
-    assert np.nanmax(l1_alpha1) == pytest.approx(1 / 3, rel=1e-6)            # up to ⅓ at α = 1
+    rr = r[r <= 1]                                                           # where r² − r⁴ ≥ 0
+    l1_alpha1 = np.sqrt(rr * rr - rr ** 4) / (3 * rr * (1 + rr))
+    assert l1_alpha1.max() == pytest.approx(1 / 3, rel=1e-6)                 # up to ⅓ at α = 1
     assert np.isinf(bounds.loose_line_constant(0.4)) and np.isinf(bounds.cap_constant(0.4))
 
 

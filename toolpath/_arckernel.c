@@ -8,6 +8,7 @@
  *
  * Layouts (all C-contiguous doubles):
  *   dc     derivative coefficients C'(t) = d0 + d1 t + d2 t^2, coordinate-major: dc[(q*dim + c)*m + i]
+ *   pv     the speeds at the NN nodes of every panel (P x NN), kept by tp_panels for the tables
  *   table  per panel, TABW doubles: the F series (NF), then per knot interval F0, 1/w, A0..A3 (6*NK),
  *          the running maximum of F at the knots (NK), and tol, curv (2)
  */
@@ -31,7 +32,6 @@
 #define NN 41                 /* Gauss-Legendre nodes of a panel: a Chebyshev series of degree 40 */
 #define NF 42                 /* terms of F, the integral of that series */
 #define NK 7                  /* knot intervals of the inverse guess per panel */
-#define MAXDIM 8
 #define STACK 512             /* > max panels per segment + 2 */
 #define BLK 16                /* samples advanced in lockstep (independent chains fill the pipeline) */
 #define T_F 0

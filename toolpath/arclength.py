@@ -332,7 +332,7 @@ class ArcLength:
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
         dc = np.ascontiguousarray(dc.transpose(0, 2, 1))                              # (3, d, k)
-        if _KERNEL is not None and dc.shape[1] <= 8:
+        if _KERNEL is not None:
             return _CompiledWindow(dc, noise, start, _KERNEL)
         return _Window(dc, noise, start)
 
