@@ -321,7 +321,7 @@ class ArcLength:
             if cand.any():
                 sg, t, which, j = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
                 if len(sg):
-                    np.add.at(next_j, k[which], 1.0)
+                    next_j[k] += np.bincount(which, minlength=len(k))      # pieces come in order
                     yield sg, t, k[which], j
         self._lengths = lengths
         self._chi, self._clo = chi, clo
