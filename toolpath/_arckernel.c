@@ -7,7 +7,7 @@
  * an extension module only so that setuptools compiles it at install time; the module has no methods.
  *
  * Layouts (all C-contiguous doubles):
- *   dc     derivative coefficients C'(t) = d0 + d1 t + d2 t^2, coordinate-major: dc[(q*dim + c)*m + i]
+ *   dc     derivative coefficients C'(t) = d0 + d1 t + d2 t^2, segment-major: dc[(i*3 + q)*dim + c]
  *   pv     the speeds at the NN nodes of every panel (P x NN), kept by tp_panels for the tables
  *   table  per panel, TABW doubles: the F series (NF), then per knot interval F0, 1/w, A0..A3 (6*NK),
  *          the running maximum of F at the knots (NK), and tol, curv (2)
@@ -59,7 +59,7 @@ typedef struct {
 /* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
 int64_t tp_abi(void)
 {
-    return 2;
+    return 3;
 }
 
 static const double EPS = 2.220446049250313e-16;
@@ -73,7 +73,7 @@ static void node_speeds(const double *restrict dc, int64_t m, int64_t dim, int64
     for (int n = 0; n < NN; n++)
         v[n] = 0.0;
     for (int64_t k = 0; k < dim; k++) {
-        double d0 = dc[k * m + i], d1 = dc[(dim + k) * m + i], d2 = dc[(2 * dim + k) * m + i];
+        double d0 = dc[(3 * i) * dim + k], d1 = dc[(3 * i + 1) * dim + k], d2 = dc[(3 * i + 2) * dim + k];
         double g = d2 * c;
         double e2 = d2 * (h * h), e1 = (d1 + 2.0 * g) * h, e0 = (g + d1) * c + d0;
         for (int n = 0; n < NN; n++) {
@@ -175,7 +175,7 @@ static inline double speed(const double *dc, int64_t m, int64_t dim, int64_t i, 
 {
     double s = 0.0;
     for (int64_t k = 0; k < dim; k++) {
-        double D = (dc[(2 * dim + k) * m + i] * t + dc[(dim + k) * m + i]) * t + dc[k * m + i];
+        double D = (dc[(3 * i + 2) * dim + k] * t + dc[(3 * i + 1) * dim + k]) * t + dc[(3 * i) * dim + k];
         s += D * D;
     }
     return sqrt(s);
@@ -228,7 +228,7 @@ static void build_table(const double *dc, int64_t m, int64_t dim, const double *
      * an end): bounds the residual 1/2 F'' dx^2 that a Newton step leaves. */
     double qa = 0.0, qb = 0.0;
     for (int64_t k = 0; k < dim; k++) {
-        double d1 = dc[(dim + k) * m + seg], d2 = dc[(2 * dim + k) * m + seg];
+        double d1 = dc[(3 * seg + 1) * dim + k], d2 = dc[(3 * seg + 2) * dim + k];
         double ca = d1 + 2.0 * a * d2, cb = d1 + 2.0 * b * d2;
         qa += ca * ca;
         qb += cb * cb;

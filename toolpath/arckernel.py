@@ -24,7 +24,7 @@ class _Consts(ctypes.Structure):
                 ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
 
 
-ABI = 2                               # tp_abi() of the C file this module calls
+ABI = 3                               # tp_abi() of the C file this module calls
 NODES = 41                            # NN in the C file
 TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
 
@@ -53,10 +53,10 @@ class Kernel:
         self._lib = lib
 
     def panels(self, dc: np.ndarray, noise: np.ndarray):
-        """Adaptive panels of the segments with derivative coefficients ``dc`` (3, dim, m), C order:
+        """Adaptive panels of the segments with derivative coefficients ``dc`` (m, 3, dim), C order:
         (segment lengths (m,), panel segment, a, b, length, speeds at the nodes (P, 41)), panels in
         order of segment and a."""
-        _, dim, m = dc.shape
+        m, _, dim = dc.shape
         assert dc.flags.c_contiguous and dc.dtype == float and noise.flags.c_contiguous
         cap = 2 * m + 16                      # typically 1.1–1.6 panels per segment; else once more
         while True:
@@ -81,7 +81,7 @@ class _Window:
         assert all(a.flags.c_contiguous for a in arrays) and pseg.dtype == np.int64
         self._lib = kernel._lib
         self._keep = arrays
-        _, dim, m = dc.shape
+        m, _, dim = dc.shape
         self._args = (_ptr(dc), m, dim, _ptr(noise), ctypes.byref(kernel._consts), len(pa), _ptr(pseg),
                       _ptr(pa), _ptr(pb), _ptr(plen), _ptr(phi), _ptr(plo), _ptr(pv))
 

@@ -331,10 +331,9 @@ class ArcLength:
         dc = _derivative_coefficients(self.curve.coef(start, stop))                  # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
-        dc = np.ascontiguousarray(dc.transpose(0, 2, 1))                              # (3, d, k)
-        if _KERNEL is not None:
-            return _CompiledWindow(dc, noise, start, _KERNEL)
-        return _Window(dc, noise, start)
+        if _KERNEL is not None:                    # segment-major (k, 3, d): one segment's in 2 lines
+            return _CompiledWindow(np.ascontiguousarray(dc.transpose(1, 0, 2)), noise, start, _KERNEL)
+        return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start)   # (3, d, k)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths ``s`` (clipped to [0, total]) → (segment index, local t).
@@ -597,7 +596,7 @@ class _CompiledWindow:
     level by level), tables and Newton steps, samples advanced 16 at a time."""
 
     def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int, kernel):
-        self.stop = offset + dc.shape[2]
+        self.stop = offset + dc.shape[0]
         self.segment_lengths, lseg, pa, pb, self._plen, pv = kernel.panels(dc, noise)
         self._offset = offset
         phi, plo = compensated_cumsum(self._plen)
