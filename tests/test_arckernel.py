@@ -103,6 +103,10 @@ def test_stale_library_falls_back_to_numpy(monkeypatch):
     monkeypatch.setattr(arckernel, "ABI", arckernel.ABI + 1)
     with pytest.warns(UserWarning, match="out of date"):
         assert arckernel.load() is None
+    monkeypatch.setattr(arckernel, "ABI", arckernel.ABI - 1)
+    monkeypatch.setattr(arckernel.ctypes, "CDLL", lambda path: object())   # older than tp_abi itself
+    with pytest.warns(UserWarning, match="out of date"):
+        assert arckernel.load() is None
 
 
 def test_no_kernel_variable_forces_numpy(monkeypatch):

@@ -17,8 +17,12 @@
 #include <math.h>
 #include <stdint.h>
 
+/* sqrt of a sum of squares: no errno branch, so it vectorizes; and never a contraction into FMA (even
+ * with -march=native in CFLAGS), which would break the exact products and sums of tp_step. */
 #if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("no-math-errno")   /* sqrt of a sum of squares: no errno branch, so it vectorizes */
+#pragma GCC optimize("no-math-errno", "fp-contract=off")
+#elif defined(__clang__)
+#pragma clang fp contract(off)
 #endif
 
 /* The hot loops run on vectors; where the CPU has AVX2 they are twice as wide (same operations in the
@@ -446,8 +450,7 @@ void tp_locate(WINDOW_ARGS, int64_t n, const double *s, const double *s_lo, doub
     }
 }
 
-/* s = a*b as p + e exactly (Dekker's splitting, no FMA needed; the file must not be built with
- * contraction into FMA, which x86-64's baseline does not have). */
+/* a*b = p + e exactly (Dekker's splitting, no FMA needed; contraction is off for this file). */
 static inline void two_product(double a, double b, double *p, double *e)
 {
     const double split = 134217729.0;

@@ -76,6 +76,8 @@ class Kernel:
 
 
 class _Window:
+    """One window's panels as the C functions take them (the arrays are kept alive with it)."""
+
     def __init__(self, kernel, dc, noise, pseg, pa, pb, plen, phi, plo, pv):
         arrays = (dc, noise, pseg, pa, pb, plen, phi, plo, pv)
         assert all(a.flags.c_contiguous for a in arrays) and pseg.dtype == np.int64
@@ -117,9 +119,14 @@ def load(**constants) -> Kernel | None:
         from toolpath import _arckernel
     except ImportError:
         return None
-    lib = ctypes.CDLL(_arckernel.__file__)
-    lib.tp_abi.restype = _I
-    if lib.tp_abi() != ABI:               # a stale build (an editable install after a C change)
+    try:
+        lib = ctypes.CDLL(_arckernel.__file__)
+        abi = lib.tp_abi
+    except (OSError, AttributeError):     # unloadable, or older than tp_abi itself
+        abi = None
+    if abi is not None:
+        abi.restype = _I
+    if abi is None or abi() != ABI:       # a stale build (an editable install after a C change)
         warnings.warn(f"toolpath: {_arckernel.__file__} is out of date (rebuild it with "
                       "`pip install -e .`); using the numpy arc-length code")
         return None
