@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 import toolpath.arclength as arclength
 from tests.conftest import random_walk
+from tests.test_arclength import ref_length, ref_point_at
 from toolpath import arckernel
 from toolpath.arclength import ArcLength, sample_count, step_polyline
 from toolpath.curve import Curve
@@ -94,6 +95,36 @@ def test_kernel_step_samples_match_numpy(seed, dim, alpha, n, ratio, per):
     assert np.isfinite(pts1).all()
     assert len(pts0) == len(pts1)
     assert np.abs(pts0 - pts1).max() <= 1e-9 * step and abs(rem0[-1] - rem1[-1]) <= 1e-9 * step
+
+
+def hairpins(seed, n=30):
+    """Collinear back-and-forth waypoints: the speed vanishes where the curve turns, often near a
+    segment's end."""
+    rng = np.random.default_rng(seed)
+    x = np.cumsum(rng.choice([-1.0, 1.0], n) * rng.uniform(0.1, 3.0, n))
+    return Curve(np.column_stack([x, np.zeros(n)]), 0.5)
+
+
+@needs_kernel
+def test_fine_steps_through_turning_points(monkeypatch):
+    """1800 samples per segment of collinear hairpins: a Newton step from near a panel end where the
+    speed vanishes used to be clipped onto the bracket's ends and go back and forth between them, and
+    the sample ended at the segment's end (up to 0.07·S off; in both forms, seeds 1, 10, 11, 34, 40, 49
+    here). Steps now stay strictly inside the bracket or bisect; the forms agree, and samples in the
+    last 2% of segments match quad + brentq."""
+    for seed in range(60):
+        c = hairpins(seed)
+        step = ArcLength(c).total / (1800 * c.n_segments)
+        (p0, p1) = both(monkeypatch, lambda: step_polyline(c, step, ArcLength(c))[0])
+        assert len(p0) == len(p1) and np.abs(p0 - p1).max() <= 1e-9 * step, seed
+        if seed in (1, 11, 34):
+            ref = np.array([ref_length(B) for B in c.bezier])
+            cum = np.concatenate([[0.0], np.cumsum(ref)])
+            k = np.arange(len(p1) - 1)
+            seg = np.searchsorted(cum, k * step, side="right") - 1
+            near_end = k[(cum[np.minimum(seg + 1, c.n_segments)] - k * step) < 0.02 * ref[np.minimum(seg, c.n_segments - 1)]]
+            for j in near_end[::max(1, len(near_end) // 25)]:
+                assert np.linalg.norm(p1[j] - ref_point_at(c, cum, j * step)) <= 1e-9 * step, (seed, j)
 
 
 @needs_kernel

@@ -410,8 +410,12 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
     for (int j = 0; j < nb; j++) {
         int64_t i = W->pseg[p[j]];
         double fj = f[j] - r[j], xj = x[j], curv = T[j][T_CURV];
-        double lo = -1.0, hi = 1.0;
+        double lo = -1.0, hi = 1.0, plen = W->plen[p[j]];
         int final = fabs(fj) <= tol[j];
+        if (!final && (r[j] <= tol[j] || plen - r[j] <= tol[j])) {   /* F(-1) = 0 or F(1) = plen meets r */
+            xj = r[j] <= tol[j] ? -1.0 : 1.0;
+            final = 1;
+        }
         for (int64_t it = 0; !final && it <= W->max_iter; it++) {
             if (it > 0) {
                 fj = clenshaw(F[j], NF, xj) - r[j];
@@ -421,8 +425,10 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
             if (fj < 0) lo = xj; else hi = xj;
             double dx = fj / (speed(dc, m, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j]);
             double raw = xj - dx;
-            double xn = clip(raw, -1.0, 1.0);       /* F(-1) = 0 <= r <= F(1): the ends are valid */
-            int inside = isfinite(xn) && xn >= lo && xn <= hi;
+            /* Strictly inside the bracket, or a bisection: a step clipped onto an end (where r is not met,
+             * see above) or onto a point already evaluated would go back and forth for ever. */
+            double xn = clip(raw, -1.0, 1.0);
+            int inside = isfinite(xn) && xn > lo && xn < hi;
             xj = inside ? xn : 0.5 * (lo + hi);
             final = (inside && xn == raw && dx * dx * curv <= tol[j]) || (hi - lo) <= 4 * EPS;
         }

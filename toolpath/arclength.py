@@ -438,11 +438,9 @@ class _Window:
         A[3] = m0 + m1 - 2.0
         A[3] *= dX
         self._gA = A.reshape(4, -1)
-        # _kstart: window-relative arc length where each knot interval starts (a sorted fine grid).
-        self._kstart = (self._phi[:-1, None] + kF[:, :-1]).ravel()
-        # F of the series may dip by its (tiny) error where the speed nearly vanishes: keep the grid sorted
-        # for the binary search.
-        np.maximum.accumulate(self._kstart, out=self._kstart)
+        # Where each knot interval starts inside its panel. F of the series may dip by its (tiny) error
+        # where the speed nearly vanishes: the running maximum keeps the starts sorted.
+        self._kmono = np.maximum.accumulate(kF[:, :-1], axis=1)
         self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
         # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
         # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
@@ -486,16 +484,18 @@ class _Window:
         return out_seg, out_t
 
     def _locate_block(self, s, s_lo, atol=np.inf):
-        # The knot interval j holding s on the fine grid _kstart, and with it the panel p = j // K (its
-        # first knot is the panel start; F(−1) ≈ 1e-17·length at most moves a sample at the very boundary
-        # to the neighbouring panel's end, the same point).
-        j = np.searchsorted(self._kstart, s, side="right") - 1
-        np.clip(j, 0, len(self._kstart) - 1, out=j)
-        p = j // _KNOTS
+        # The panel p holding s, by the panels' starts. (Not by a grid of all knots: where the speed
+        # vanishes, a panel's series may overshoot its length at an inner knot, and a sample early in
+        # the next panel would land at the end of this one.)
+        p = np.searchsorted(self._phi[:-1], s, side="right") - 1
+        np.clip(p, 0, len(self._plen) - 1, out=p)
         # Residual inside the panel from the pairs (s, s_lo) and (hi, lo): s − hi is exact (Sterbenz)
         # except near the very start, where s itself is small.
         r = (s - self._phi[p]) + (s_lo - self._plo[p])
         np.clip(r, 0.0, self._plen[p], out=r)
+        # The knot interval j inside the panel: the last one starting at or before r.
+        j = (self._kmono[p, 1:] <= r[:, None]).sum(axis=1)
+        j += p * _KNOTS
         # The cubic guess on that knot interval.
         th = r - self._gF0[j]
         th *= self._gIW[j]
@@ -548,15 +548,20 @@ class _Window:
             # tolerance, the step is final (no re-check).
             f = _clenshaw_rows(F, x) - r
             met = np.abs(f) <= tol
+            # F(−1) = 0 and F(1) = the panel length are known: where one meets r, that end is the answer.
+            end = ~met & ((r <= tol) | (self._plen[p] - r <= tol))
             below = f < 0
             lo = np.where(below, x, -1.0)
             hi = np.where(below, 1.0, x)
             dx = f / (speed(dc, a + half * (x + 1.0)) * half)
             raw = x - dx
-            xn = np.clip(raw, -1.0, 1.0)                      # F(−1) = 0 ≤ r ≤ F(1): ends are valid
-            inside = np.isfinite(xn) & (xn >= lo) & (xn <= hi)
-            final = met | (inside & (xn == raw) & (dx * dx * curv <= tol))
+            xn = np.clip(raw, -1.0, 1.0)
+            # Strictly inside the bracket, or a bisection: a step clipped onto an end (where r is not
+            # met) or onto a point already evaluated would go back and forth for ever.
+            inside = np.isfinite(xn) & (xn > lo) & (xn < hi)
+            final = met | end | (inside & (xn == raw) & (dx * dx * curv <= tol))
             x = np.where(met, x, np.where(inside, xn, 0.5 * (lo + hi)))    # a met sample stays put
+            x[end] = np.where(r[end] <= tol[end], -1.0, 1.0)
         idx = np.flatnonzero(~final)
         if not len(idx):
             return x
@@ -581,7 +586,7 @@ class _Window:
                 raw = xi - dx
                 xn = np.clip(raw, -1.0, 1.0)
                 final = (xn == raw) & (dx * dx * curv[act] <= tol[act])
-            inside = np.isfinite(xn) & (xn >= lo[act]) & (xn <= hi[act])
+            inside = np.isfinite(xn) & (xn > lo[act]) & (xn < hi[act])
             xs[act] = np.where(inside, xn, 0.5 * (lo[act] + hi[act]))
             narrow = ((hi[act] - lo[act]) <= 4 * _EPS) | (inside & final)
             act = act[~narrow]
