@@ -70,7 +70,7 @@ static const double EPS = 2.220446049250313e-16;
 
 /* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint. The
  * node loop is innermost, so it runs on vector registers. */
-static void node_speeds(const double *restrict dc, int64_t m, int64_t dim, int64_t i, double a, double b,
+static void node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b,
                         const double *restrict nodes, double *restrict v)
 {
     double c = 0.5 * (a + b), h = 0.5 * (b - a);
@@ -143,7 +143,7 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
             top--;
             double a = sa[top], b = sb[top];
             int64_t depth = sd[top];
-            node_speeds(dc, m, dim, i, a, b, K->nodes, v);
+            node_speeds(dc, dim, i, a, b, K->nodes, v);
             double c[4];
             rowcomb4(v, K->panel_rows, 4, 0, c);
             double t1 = fabs(c[1]), t2 = fabs(c[2]);
@@ -175,7 +175,7 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
     return P;
 }
 
-static inline double speed(const double *dc, int64_t m, int64_t dim, int64_t i, double t)
+static inline double speed(const double *dc, int64_t dim, int64_t i, double t)
 {
     double s = 0.0;
     for (int64_t k = 0; k < dim; k++) {
@@ -195,7 +195,7 @@ static inline double slope(double q)
 /* The inverse's table of a panel of segment seg from the speeds v at its nodes (see the layout above and
  * arclength._Window._inverse_tables; the speeds at the knots are evaluated, not interpolated). */
 VECTOR_CLONES
-static void build_table(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
+static void build_table(const double *dc, int64_t dim, const double *noise, const Consts *K,
                         int64_t seg, double a, double b, double plen, const double *pv, double *T)
 {
     double v[NN], out[TCOLS], kF[NK + 1], kV[NK + 1];
@@ -211,7 +211,7 @@ static void build_table(const double *dc, int64_t m, int64_t dim, const double *
     for (int j = 1; j < NK; j++)
         kF[j] = out[NF + j - 1];
     for (int j = 0; j <= NK; j++)
-        kV[j] = speed(dc, m, dim, seg, a + half * (K->kx[j] + 1.0)) * half;
+        kV[j] = speed(dc, dim, seg, a + half * (K->kx[j] + 1.0)) * half;
     double mono = -INFINITY;
     for (int j = 0; j < NK; j++) {
         /* Monotone cubic Hermite of x(sigma) through F(X_j) with slopes 1/F'(X_j), clipped to
@@ -357,7 +357,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
                         double *out_t)
 {
     const double *dc = W->dc;
-    int64_t m = W->m, dim = W->dim;
+    int64_t dim = W->dim;
     int64_t p[BLK];
     double x[BLK], r[BLK], tol[BLK], f[BLK], half[BLK], a[BLK];
     const double *T[BLK], *F[BLK];
@@ -371,7 +371,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
                 nb = j;
                 break;
             }
-            build_table(dc, m, dim, W->noise, W->K, W->pseg[q], W->pa[q], W->pb[q], W->plen[q],
+            build_table(dc, dim, W->noise, W->K, W->pseg[q], W->pa[q], W->pb[q], W->plen[q],
                         W->pv + q * NN, W->tables[slot]);
             W->slot_panel[slot] = q;
         }
@@ -400,7 +400,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
     /* One cheap step on the series truncated to half its degree (its root is within ~1e-7 of F's). */
     clenshaw_block(F, W->K->truncated, x, f, nb);
     for (int j = 0; j < nb; j++) {
-        double v = speed(dc, m, dim, W->pseg[p[j]], a[j] + half[j] * (x[j] + 1.0)) * half[j];
+        double v = speed(dc, dim, W->pseg[p[j]], a[j] + half[j] * (x[j] + 1.0)) * half[j];
         double xn = x[j] - (f[j] - r[j]) / v;
         if (isfinite(xn))
             x[j] = clip(xn, -1.0, 1.0);
@@ -423,7 +423,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
                     break;
             }
             if (fj < 0) lo = xj; else hi = xj;
-            double dx = fj / (speed(dc, m, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j]);
+            double dx = fj / (speed(dc, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j]);
             double raw = xj - dx;
             /* Strictly inside the bracket, or a bisection: a step clipped onto an end (where r is not met,
              * see above) or onto a point already evaluated would go back and forth for ever. */
