@@ -112,17 +112,13 @@ def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
 
 def write_rows(stream, rows: np.ndarray, names, fmt: str, alpha: float, decimals=None) -> None:
     """Timed rows ``t, x, y[, z]`` as CSV (header from ``names``) or JSON ``{"columns", "rows"}``."""
-    import json
+    from toolpath.io.polyline import rounded, write_json_doc, write_table
 
     if not np.isfinite(rows).all():
         raise ValueError("refusing to write a non-finite value")
     if fmt == "json":
-        data = rows.tolist() if decimals is None else np.round(rows, decimals).tolist()
-        json.dump({"alpha": alpha, "columns": list(names), "rows": data}, stream,
-                  separators=(",", ":"), allow_nan=False)
-        stream.write("\n")
+        write_json_doc(stream, {"alpha": alpha, "columns": list(names), "rows": rounded(rows, decimals)})
         return
-    from toolpath.io.polyline import write_table
     write_table(stream, rows, names, decimals)
 
 

@@ -2,15 +2,15 @@
 
 ``pieces`` is a list of ``(points, closed)``; pieces of one path meet at exact-stop corners, so CSV
 writes them as one continuous polyline (the shared corner once) and JSON keeps them apart.
-Numbers are written in the shortest form that reads back to the same double, unless ``decimals`` fixes
-them; a non-finite value is a bug and is refused before anything is written.
+Numbers are written in the shortest form that reads back to the same double (formatted by orjson, about
+five times faster than Python's repr: at 10⁶ points the writer was most of ``smooth --step``'s time),
+unless ``decimals`` fixes them; a non-finite value is a bug and is refused before anything is written.
 """
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
+import orjson
 
 AXES = ("x", "y", "z")
 
@@ -29,14 +29,16 @@ def joined(pieces) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def _format_rows(rows: list, dim: int, decimals: int | None) -> list[str]:
-    """CSV lines for ``rows`` (lists of floats); f-strings in a comprehension are the fastest here."""
-    if decimals is None:
-        if dim == 2:
-            return [f"{x!r},{y!r}" for x, y in rows]
-        if dim == 3:
-            return [f"{x!r},{y!r},{z!r}" for x, y, z in rows]
-        return [",".join(map(repr, r)) for r in rows]
+def _shortest_rows(rows: np.ndarray) -> str:
+    """CSV lines for a float array (k, dim), each number in its shortest round-trip form: orjson writes
+    the array as ``[[x,y],[x,y]]``, whose row brackets become line breaks."""
+    text = orjson.dumps(np.ascontiguousarray(rows, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
+    return text[2:-2].replace(b"],[", b"\n").decode("ascii")
+
+
+def _fixed_rows(rows: list, dim: int, decimals: int) -> list[str]:
+    """CSV lines for ``rows`` (lists of floats) at fixed decimals; f-strings in a comprehension are the
+    fastest here."""
     fmt = f".{decimals}f"
     if dim == 2:
         return [f"{x:{fmt}},{y:{fmt}}" for x, y in rows]
@@ -63,31 +65,38 @@ def write_table(stream, points: np.ndarray, names, decimals: int | None = None,
     stream.write(",".join(names) + "\n")
     for start in range(0, len(points), chunk):
         rows = points[start:start + chunk] + 0.0      # -0.0 + 0.0 is 0.0: no "-0.0" in the output
-        if decimals is not None:                      # nor "-0.000" for values that round to zero
+        if decimals is None:
+            stream.write(_shortest_rows(rows))
+        else:                                         # nor "-0.000" for values that round to zero
             rows[np.abs(rows) < 0.5 * 10.0 ** -decimals] = 0.0
-        stream.write("\n".join(_format_rows(rows.tolist(), dim, decimals)))
+            stream.write("\n".join(_fixed_rows(rows.tolist(), dim, decimals)))
         stream.write("\n")
 
 
-def _rounded(a: np.ndarray, decimals: int | None):
-    return a.tolist() if decimals is None else np.round(a, decimals).tolist()
+def rounded(a: np.ndarray, decimals: int | None) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return a if decimals is None else np.round(a, decimals)
+
+
+def write_json_doc(stream, doc) -> None:
+    """``doc`` (numpy arrays allowed) as one line of compact JSON, numbers in shortest round-trip form."""
+    stream.write(orjson.dumps(doc, option=orjson.OPT_SERIALIZE_NUMPY).decode("ascii"))
+    stream.write("\n")
 
 
 def write_json(stream, pieces, alpha: float, decimals: int | None = None) -> None:
     _finite(p for p, _ in pieces)
     doc = {"alpha": alpha,
-           "pieces": [{"closed": bool(c), "points": _rounded(p, decimals)} for p, c in pieces]}
-    json.dump(doc, stream, separators=(",", ":"), allow_nan=False)
-    stream.write("\n")
+           "pieces": [{"closed": bool(c), "points": rounded(p, decimals)} for p, c in pieces]}
+    write_json_doc(stream, doc)
 
 
 def write_bezier(stream, curves, decimals: int | None = None) -> None:
     """``{"alpha", "pieces": [{"closed", "segments": [[B0, B1, B2, B3], …]}]}`` (DESIGN.md)."""
     _finite(c.bezier for c in curves)
     doc = {"alpha": curves[0].alpha if curves else None,
-           "pieces": [{"closed": c.closed, "segments": _rounded(c.bezier, decimals)} for c in curves]}
-    json.dump(doc, stream, separators=(",", ":"), allow_nan=False)
-    stream.write("\n")
+           "pieces": [{"closed": bool(c.closed), "segments": rounded(c.bezier, decimals)} for c in curves]}
+    write_json_doc(stream, doc)
 
 
 def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float = 800.0) -> None:
