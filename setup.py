@@ -1,4 +1,5 @@
-"""The optional C kernel of toolpath.arclength (everything else is declared in pyproject.toml)."""
+"""The optional C kernels of toolpath.arclength and toolpath.certify (the rest is in pyproject.toml)."""
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True)])
+setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True),
+                   Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True)])

@@ -193,16 +193,32 @@ with atomic_output(sys.argv[2]) as f:
     write_csv(f, [(pts, False)])
 """
 
+# The same with numpy's own reader and writer, as a script of one's own would do it.
+TRIVIAL_NUMPY = """
+import sys, numpy as np
+from toolpath.curve import Curve
+P = np.loadtxt(sys.argv[1], delimiter=",", skiprows=1)
+c = Curve(P, 0.5)
+pts = c(np.linspace(0, c.n_segments, int(sys.argv[3])))
+np.savetxt(sys.argv[2], pts, delimiter=",", header="x,y,z", comments="")
+"""
 
-def end_to_end(baseline=None):
+
+def end_to_end(baseline=None, repeat=3):
+    """`toolpath smooth --step` on a 100k-waypoint walk into ~10^6 points, against the trivial pipelines,
+    all alternating in one run. With `--corners ignore --overlaps ignore` the path is smoothed as given
+    (what the step accuracy is checked on); with the default repairs this walk gets 24,980 corners split
+    and 12 rounds of refinement."""
     P = random_walk(100_000, 3, 100.0, seed=7)
     curve = Curve(P, 0.5)
     step = ArcLength(curve).total / 1_000_000
     with tempfile.TemporaryDirectory() as d:
         src = os.path.join(d, "walk.csv")
         np.savetxt(src, P, delimiter=",", header="x,y,z", comments="")
-        trivial = os.path.join(d, "trivial.py")
-        Path(trivial).write_text(TRIVIAL)
+        scripts = {}
+        for name, text in (("trivial", TRIVIAL), ("trivial numpy", TRIVIAL_NUMPY)):
+            scripts[name] = os.path.join(d, name.replace(" ", "_") + ".py")
+            Path(scripts[name]).write_text(text)
         trees = [("this tree", str(ROOT))]
         if baseline:
             export = os.path.join(d, "baseline")
@@ -219,20 +235,27 @@ def end_to_end(baseline=None):
             subprocess.run([sys.executable, *args], check=True, env=env, capture_output=True, cwd=d)
             return time.perf_counter() - t0
 
-        ours = {name: [] for name, _ in trees}
-        base = []
-        for _ in range(2):
+        smooth = ["-m", "toolpath", "smooth", src, "-o", os.path.join(d, "a.csv"), "-q", "--step", repr(step)]
+        runs = {}
+        for _ in range(repeat):
             for name, tree in trees:
-                ours[name].append(run(["-m", "toolpath", "smooth", src, "-o", os.path.join(d, "a.csv"), "-q",
-                                       "--corners", "ignore", "--overlaps", "ignore", "--step", repr(step)],
-                                      tree))
-            rows = sum(1 for _ in open(os.path.join(d, "a.csv"))) - 1
-            base.append(run([trivial, src, os.path.join(d, "b.csv"), str(rows)], str(ROOT)))
-    print()
+                runs.setdefault((name, "ignore"), []).append(
+                    run(smooth + ["--corners", "ignore", "--overlaps", "ignore"], tree))
+                rows = sum(1 for _ in open(os.path.join(d, "a.csv"))) - 1
+                runs.setdefault((name, "default repairs"), []).append(run(smooth, tree))
+            for name, script in scripts.items():
+                runs.setdefault((name, ""), []).append(run([script, src, os.path.join(d, "b.csv"), str(rows)],
+                                                           str(ROOT)))
+    base, base_np = min(runs[("trivial", "")]), min(runs[("trivial numpy", "")])
+    print(f"\nend to end, 100k waypoints -> {rows} points (best of {repeat}, alternating):\n")
+    print("| pipeline | s | ratio to trivial (toolpath's reader and writer) | ratio to trivial (numpy loadtxt/savetxt) |")
+    print("|---|---|---|---|")
+    print(f"| trivial: read, evaluate at uniform parameters, write | {base:.2f} | 1 | {base / base_np:.2f} |")
+    print(f"| trivial with numpy's reader and writer | {base_np:.2f} | {base_np / base:.2f} | 1 |")
     for name, _ in trees:
-        t = min(ours[name])
-        print(f"end to end ({name}), 100k waypoints -> {rows} points: toolpath smooth --step "
-              f"{t:.2f} s, trivial pipeline {min(base):.2f} s, ratio {t / min(base):.2f}")
+        for policy, flags in (("ignore", "--corners ignore --overlaps ignore"), ("default repairs", "defaults")):
+            t = min(runs[(name, policy)])
+            print(f"| toolpath smooth --step ({name}, {flags}) | {t:.2f} | {t / base:.2f} | {t / base_np:.2f} |")
 
 
 if __name__ == "__main__":

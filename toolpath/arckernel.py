@@ -9,10 +9,10 @@ numpy form.
 from __future__ import annotations
 
 import ctypes
-import os
-import warnings
 
 import numpy as np
+
+from toolpath import compiled
 
 _P = ctypes.c_void_p
 _I = ctypes.c_int64
@@ -113,21 +113,5 @@ class _Window:
 
 def load(**constants) -> Kernel | None:
     """The compiled kernel with ``constants`` bound, or None (not built, or TOOLPATH_NO_KERNEL=1)."""
-    if os.environ.get("TOOLPATH_NO_KERNEL", "") not in ("", "0"):
-        return None
-    try:
-        from toolpath import _arckernel
-    except ImportError:
-        return None
-    try:
-        lib = ctypes.CDLL(_arckernel.__file__)
-        abi = lib.tp_abi
-    except (OSError, AttributeError):     # unloadable, or older than tp_abi itself
-        abi = None
-    if abi is not None:
-        abi.restype = _I
-    if abi is None or abi() != ABI:       # a stale build (an editable install after a C change)
-        warnings.warn(f"toolpath: {_arckernel.__file__} is out of date (rebuild it with "
-                      "`pip install -e .`); using the numpy arc-length code")
-        return None
-    return Kernel(lib, **constants)
+    lib = compiled.library("_arckernel", "tp_abi", ABI, "the numpy arc-length code")
+    return None if lib is None else Kernel(lib, **constants)

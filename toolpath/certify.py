@@ -35,7 +35,7 @@ from itertools import chain
 
 import numpy as np
 
-from toolpath import bounds
+from toolpath import bounds, broadphase
 from toolpath.curve import Curve, edge_lengths
 from toolpath.path import Path
 from toolpath.errors import NotCertifiedError, UsageError
@@ -560,7 +560,16 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
             inner.see(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)]),
                       s, curve.bezier)
     few = changed is not None and len(changed) < INCREMENTAL_SHARE * m
-    pairs = None if few else sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
+    if broadphase.available():              # the compiled grid: any density, and incremental alike
+        active = None
+        if few:
+            active = np.zeros(m, dtype=bool)
+            active[changed] = True
+        pairs = broadphase.box_pairs(lo, hi, active)
+        pairs = pairs[layout.non_adjacent(pairs)]
+        few = False
+    else:
+        pairs = None if few else sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
     del lo, hi
     if few:
         pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
@@ -571,6 +580,7 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[layout.non_adjacent(pairs)]
     over = pairs[regions_overlap(a, b, rad, pairs)]
+    over = over[np.lexsort((over[:, 1], over[:, 0]))]          # in order, whichever broad phase ran
     # Polygon edges that touch or cross: no subdivision can separate them.
     P, n = path.points, len(path.points)
     i, j = over[:, 0], over[:, 1]
