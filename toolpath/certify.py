@@ -560,22 +560,24 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
             inner.see(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)]),
                       s, curve.bezier)
     few = changed is not None and len(changed) < INCREMENTAL_SHARE * m
-    if broadphase.available():              # the compiled grid: any density, and incremental alike
-        active = None
-        if few:
-            active = np.zeros(m, dtype=bool)
-            active[changed] = True
+    grid = broadphase.available()           # the compiled grid, where the sweep cannot serve
+    pairs = None
+    if few and grid:
+        active = np.zeros(m, dtype=bool)
+        active[changed] = True
         pairs = broadphase.box_pairs(lo, hi, active)
+    elif not few:                           # sparse paths: the sweep, in blocks, with little memory
+        pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
+        if pairs is None and grid:          # dense in every axis
+            pairs = broadphase.box_pairs(lo, hi)
+    if pairs is not None:
         pairs = pairs[layout.non_adjacent(pairs)]
-        few = False
-    else:
-        pairs = None if few else sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
     del lo, hi
-    if few:
+    if few and not grid:
         pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[layout.non_adjacent(pairs)]
-    elif pairs is None:                     # dense in every axis: enclosing balls in a k-d tree, then boxes
+    elif pairs is None:                     # dense, no grid: enclosing balls in a k-d tree, then boxes
         pairs = candidate_pairs(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad)
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[layout.non_adjacent(pairs)]
