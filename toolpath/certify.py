@@ -18,8 +18,9 @@ Paper: Yuksel, Schaefer & Keyser, *Parameterization and applications of Catmull-
 * **Global** (§4–5): the bounding regions (boxes in 2D, cylinders ⊂ capsules in 3D, :mod:`toolpath.bounds`)
   of non-adjacent segments must not overlap. The path is processed window by window
   (:class:`toolpath.path.Path`); candidates come from a sort-and-sweep of the regions' axis-aligned boxes
-  (kept in single precision, rounded outward), or, where the sweep would be dense, from a k-d tree on
-  enclosing balls (a few levels by radius, O(n log n)); exact tests follow: separating axes for oriented
+  (kept in single precision, rounded outward), or, where the sweep would be dense and in refinement rounds,
+  from the compiled grid of :mod:`toolpath.broadphase` (without it, a k-d tree on enclosing balls, a few
+  levels by radius, O(n log n)); exact tests follow: separating axes for oriented
   boxes (2D), segment–segment distance for capsules (3D). Sound: touching counts as overlap.
 * **Repairs** (``overlaps="refine"``): the offending polygon edges are subdivided at their midpoints (every
   waypoint stays) and everything is re-checked, up to a limit. Polygon edges that themselves touch or cross
