@@ -128,3 +128,14 @@ def test_certification_is_the_same_with_either_broad_phase(monkeypatch, name):
     assert grid[3:] == numpy_form[3:]
     if "3D" in name:
         assert grid[0] >= 2                  # refinement rounds ran, so the incremental path was taken
+
+
+def test_no_kernel_variable_and_stale_builds_fall_back(monkeypatch):
+    """The grid loads through the same guard as the arc-length kernel: TOOLPATH_NO_KERNEL, or a library
+    of another ABI, gives None (a stale one with a warning), and certify then runs the numpy form."""
+    from toolpath import compiled
+    if broadphase.available():
+        with pytest.warns(UserWarning, match="out of date"):
+            assert compiled.library("_broadphase", "bp_abi", broadphase.ABI + 1, "x") is None
+    monkeypatch.setenv("TOOLPATH_NO_KERNEL", "1")
+    assert compiled.library("_broadphase", "bp_abi", broadphase.ABI, "x") is None
