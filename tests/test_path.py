@@ -9,6 +9,7 @@ import toolpath.path as path_module
 from tests.conftest import random_walk
 from tests.shapes import hairpin, tight_spiral
 from toolpath.certify import certify
+from toolpath.errors import NotCertifiedError
 from toolpath.curve import Curve
 from toolpath.path import Path
 
@@ -67,24 +68,45 @@ def test_refinement_does_not_depend_on_the_window(monkeypatch):
     assert (one.inserted_points, one.rounds) == (many.inserted_points, many.rounds)
 
 
-@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("seed", range(12))
 def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
-    """After a refinement round only pairs with a changed segment are re-tested: the outcome (points,
-    rounds, inserted points) equals re-testing every pair every round."""
+    """After a refinement round only pairs with a changed segment are re-tested (global rule and hull
+    tests at split corners, or of all adjacent pairs at α ≠ ½): the outcome (points, rounds, inserted
+    points, failures) equals re-testing every pair every round. Spirals (seeds 0–7), and rough walks
+    split at many corners, one of which fails its hull test at first (8–11; 11 at α = 0.7)."""
     import toolpath.certify as certify_module
     rng = np.random.default_rng(seed)
-    spiral = tight_spiral(turns=int(rng.integers(4, 8)), n=int(rng.integers(40, 80)),
-                          pitch=float(rng.uniform(0.3, 0.8)))
     dim = 2 + seed % 2
-    P = spiral if dim == 2 else np.column_stack([spiral, np.linspace(0, rng.uniform(0, 3), len(spiral))])
-    P = P + rng.normal(scale=0.02, size=P.shape)
+    alpha = 0.7 if seed == 11 else 0.5
+    if seed < 8:
+        spiral = tight_spiral(turns=int(rng.integers(4, 8)), n=int(rng.integers(40, 80)),
+                              pitch=float(rng.uniform(0.3, 0.8)))
+        P = spiral if dim == 2 else np.column_stack([spiral, np.linspace(0, rng.uniform(0, 3), len(spiral))])
+        P = P + rng.normal(scale=0.02, size=P.shape)
+    else:
+        # 3D (2D walks cross themselves); on these a split corner fails its hull test in round 0
+        P = random_walk(300, 3, 100.0, seed=100 + (8, 12, 17, 19)[seed - 8])
+    real = certify_module._check_once
     out = []
-    for share in (0.0, 1.0):                                 # never / always incremental
-        monkeypatch.setattr(certify_module, "INCREMENTAL_SHARE", share)
-        cert = certify(P, 0.5, False, "split", "refine")
-        out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified))
+    for incremental in (False, True):                        # every pair every round / changed ones
+        with monkeypatch.context() as m:
+            if not incremental:
+                m.setattr(certify_module, "_check_once", lambda path, layout, alpha, changed=None:
+                          real(path, layout, alpha, None))
+            else:
+                m.setattr(certify_module, "INCREMENTAL_SHARE", 1.0)
+            try:
+                cert = certify(P, alpha, False, "split", "refine")
+                out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified,
+                            cert.joins_failed, cert.adjacent_failed, cert.overlap_pairs.tolist()))
+            except NotCertifiedError as e:
+                out.append(str(e))
+    if isinstance(out[0], str):
+        assert out[0] == out[1]
+        return
     assert np.array_equal(out[0][0], out[1][0]) and out[0][1:] == out[1][1:]
-    assert out[0][1] >= 1 and out[0][2] > 0 and out[0][3]    # refined, then certified incrementally
+    assert out[0][1] >= 1 and out[0][2] > 0                 # refined, then checked incrementally
+    assert out[0][3] or seed == 11
 
 
 @pytest.mark.parametrize("args", [["--step", "0.7"], ["--count", "5000"], []])

@@ -531,7 +531,9 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
 
     ``changed`` (indices of segments whose curve differs from the pass before; None: all): the global
     rule is then applied only to pairs with at least one of them, when they are few. Every other pair
-    was certified apart in that pass (a pair that overlapped had both its edges refined, so changed)."""
+    was certified apart in that pass (a pair that overlapped had both its edges refined, so changed).
+    The hull tests of adjacent pairs (split corners; all pairs for α ≠ ½) are likewise repeated only
+    for pairs with a changed segment: a pair that failed had its edges refined too."""
     m, d = path.n_segments, path.dim
     a, b, rad = np.empty((m, d)), np.empty((m, d)), np.empty(m)
     lo, hi = np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32)
@@ -541,6 +543,14 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
     by_first, by_second = np.argsort(J[:, 0], kind="stable"), np.argsort(J[:, 1], kind="stable")
     first, second = J[by_first, 0], J[by_second, 1]
     breaks = set(layout.breaks.tolist())
+    retest = None
+    if changed is not None:
+        retest = np.zeros(m, dtype=bool)
+        retest[changed] = True
+
+    def fresh(pairs):                       # the adjacent pairs whose hulls may differ from the last pass
+        return pairs if retest is None else pairs[retest[pairs].any(axis=1)]
+
     for s, curve in path.windows():
         e = s + curve.n_segments
         f = bounds.frame(curve)
@@ -554,11 +564,11 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
         hmax = max(hmax, float(bounds.deviation_bounds(curve, True, f, ext).max()))
         rows = np.union1d(by_first[np.searchsorted(first, s):np.searchsorted(first, e)],
                           by_second[np.searchsorted(second, s):np.searchsorted(second, e)])
-        joins.see(J[rows], s, curve.bezier)                 # the joins with a segment in this window
+        joins.see(fresh(J[rows]), s, curve.bezier)          # the joins with a segment in this window
         if alpha != 0.5:
             extra = [[s - 1, s]] if s > 0 and s not in breaks else []
             extra += [[m - 1, 0]] if layout.closed and s == 0 and e < m else []
-            inner.see(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)]),
+            inner.see(fresh(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)])),
                       s, curve.bezier)
     few = changed is not None and len(changed) < INCREMENTAL_SHARE * m
     grid = broadphase.available()           # the compiled grid, where the sweep cannot serve
