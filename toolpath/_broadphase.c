@@ -13,8 +13,10 @@
  * low corner x = max(lo_i, lo_j) lies in both, and cell_L is monotone (rounding included), so the cell
  * cell_L(x) is overlapped by both: j is stored under it and i, looking at every level L >= level(i) and
  * every cell it overlaps there, looks at it. The pair is reported only from that cell, so once per
- * query; and only from the box of lower level, at equal levels only from the lower index (with an
- * active set: see bp_pairs). No tolerance is involved. Boxes with a non-finite coordinate (single
+ * query; and only from the box of lower level, at equal levels only from the lower index. With an
+ * active set the table holds the active boxes only, each at every level from its own up, and every box
+ * asks it: a pair is then reported at the higher of the two own levels (where both are stored under
+ * that cell), between two active boxes from the lower index. No tolerance is involved. Boxes with a non-finite coordinate (single
  * precision overflow) or an inverted axis (never made by the caller) are tested against every box.
  */
 #define PY_SSIZE_T_CLEAN
@@ -61,13 +63,15 @@ typedef struct {
     int64_t m, dim;
     double origin[MAXDIM], inv[LEVELS];
     int8_t *level;                   /* per box; -1: a non-finite coordinate, or lo > hi */
+    int top;                         /* the highest level of a box */
 } Geometry;
 
 /* A box as the table keeps it: next to its bucket's other boxes, so that a bucket is read in one sweep. */
 typedef struct {
     float lo[MAXDIM], hi[MAXDIM];
-    int32_t c[MAXDIM];               /* the cell it is stored under (one of its cells at its level) */
-    int32_t level;
+    int32_t c[MAXDIM];               /* the cell it is stored under (one of its cells at that level) */
+    int16_t level;                   /* the level it is stored at */
+    int16_t own;                     /* the box's own level (lower in a table of active boxes) */
     int64_t i;
 } Entry;
 
@@ -115,7 +119,7 @@ static inline int boxes_meet(const float *li, const float *hi_, const float *lj,
 /* Levels and cell sizes: h0 is the mean extent, made at least range / QMAX. Returns 0 on success. */
 static int geometry(Geometry *G, const float *lo, const float *hi, int64_t m, int64_t dim)
 {
-    G->lo = lo; G->hi = hi; G->m = m; G->dim = dim;
+    G->lo = lo; G->hi = hi; G->m = m; G->dim = dim; G->top = 0;
     G->level = malloc((size_t)(m > 0 ? m : 1));
     if (!G->level)
         return -1;
@@ -169,6 +173,7 @@ static int geometry(Geometry *G, const float *lo, const float *hi, int64_t m, in
         while (L < LEVELS - 1 && e > ldexp(h0, L) * (1.0 - DELTA))
             L++;
         G->level[i] = (int8_t)L;     /* e <= range <= h0 * QMAX < h0 * 2^27: always within LEVELS */
+        G->top = L > G->top ? L : G->top;
     }
     return 0;
 }
@@ -208,14 +213,15 @@ static inline int next_cell(int64_t *c, const int64_t *lo_c, const int64_t *hi_c
 }
 
 /* The boxes ids[0..k) (all m when ids is NULL; finite ones only), each under every cell it overlaps at
- * its level, in a table of at least twice as many buckets as entries. Returns 0 on success. */
-static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t k)
+ * its level (and, when `every`, at every level above it), in a table of at least twice as many buckets as
+ * entries. Returns 0 on success. */
+static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t k, int every)
 {
     int64_t dim = G->dim, lo_c[MAXDIM], hi_c[MAXDIM], c[MAXDIM], n = 0;
     for (int64_t q = 0; q < k; q++) {
         int64_t i = ids ? ids[q] : q;
-        if (G->level[i] >= 0)
-            n += cell_range(G, i, G->level[i], lo_c, hi_c);
+        for (int L = G->level[i]; L >= 0 && L <= (every ? G->top : G->level[i]); L++)
+            n += cell_range(G, i, L, lo_c, hi_c);
     }
     uint64_t buckets = 1;
     while (buckets < 2 * (uint64_t)n)
@@ -229,11 +235,11 @@ static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t 
         return -1;
     }
     for (int pass = 0; pass < 2; pass++) {      /* count per bucket, then fill */
-        for (int64_t q = 0; q < k; q++) {
+        for (int64_t q = 0; q < k; q++)
+          for (int L = ids ? G->level[ids[q]] : G->level[q]; L >= 0; L++) {
             int64_t i = ids ? ids[q] : q;
-            int L = G->level[i];
-            if (L < 0)
-                continue;
+            if (L > (every ? G->top : G->level[i]))
+                break;
             T->present |= 1ull << L;
             cell_range(G, i, L, lo_c, hi_c);
             for (int64_t d = 0; d < dim; d++)
@@ -250,7 +256,8 @@ static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t 
                     e->hi[d] = d < dim ? G->hi[i * dim + d] : 0.0f;
                     e->c[d] = d < dim ? (int32_t)c[d] : 0;
                 }
-                e->level = L;
+                e->level = (int16_t)L;
+                e->own = (int16_t)G->level[i];
                 e->i = i;
             } while (next_cell(c, lo_c, hi_c, dim));
         }
@@ -263,8 +270,11 @@ static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t 
 
 /* Pairs of box i with the boxes of table T at levels from..: only entries of that level and of the very
  * cell looked at (a bucket may hold others), only where that cell holds the low corner of the
- * intersection, and at i's own level only what `rule` admits. */
-enum { ANY, HIGHER_INDEX, HIGHER_OR_INACTIVE };
+ * intersection, and what `rule` admits. HIGHER_INDEX (a table of every box at its own level): at i's
+ * own level only boxes of higher index. ACTIVE (a table of the active boxes at every level from their
+ * own up): only at the higher of the two boxes' own levels, and between two active boxes only from the
+ * lower index. */
+enum { HIGHER_INDEX, ACTIVE };
 
 static void query(const Geometry *G, const Table *T, int64_t i, int from, int rule, const uint8_t *active,
                   Pairs *out)
@@ -295,8 +305,11 @@ static void query(const Geometry *G, const Table *T, int64_t i, int from, int ru
                     same &= cell(x, G->origin[k], G->inv[L]) == c[k];
                 }
                 int64_t j = e->i;
-                if (!same || (L == own && ((rule == HIGHER_INDEX && j < i) ||
-                                           (rule == HIGHER_OR_INACTIVE && j < i && active[j]))))
+                if (!same)
+                    continue;
+                if (rule == HIGHER_INDEX && L == own && j < i)
+                    continue;
+                if (rule == ACTIVE && (L != (own > e->own ? own : e->own) || (active[i] && j < i)))
                     continue;
                 push(out, i, j);
             }
@@ -335,15 +348,17 @@ int64_t bp_pairs(const float *lo, const float *hi, int64_t m, int64_t dim, const
     }
     if (geometry(&G, lo, hi, m, dim) != 0)
         return -1;
-    int failed = table_build(&all, &G, NULL, m) != 0;
-    if (!failed && active) {
+    int failed = 0;
+    if (active) {                              /* the active boxes at every level: each box asks them */
         int64_t k = 0;
         ids = malloc((size_t)(m > 0 ? m : 1) * sizeof(int64_t));
         failed = !ids;
         for (int64_t i = 0; !failed && i < m; i++)
             if (active[i])
                 ids[k++] = i;
-        failed = failed || table_build(&act, &G, ids, k) != 0;
+        failed = failed || table_build(&act, &G, ids, k, 1) != 0;
+    } else {
+        failed = table_build(&all, &G, NULL, m, 0) != 0;
     }
     for (int64_t i = 0; !failed && i < m; i++) {
         int L = G.level[i];
@@ -354,10 +369,8 @@ int64_t bp_pairs(const float *lo, const float *hi, int64_t m, int64_t dim, const
                     push(&P, i, j);
         } else if (!active) {
             query(&G, &all, i, L, HIGHER_INDEX, NULL, &P);
-        } else if (active[i]) {
-            query(&G, &all, i, L, HIGHER_OR_INACTIVE, active, &P);
-        } else if (act.present >> (L + 1)) {   /* active boxes of higher level find no inactive one */
-            query(&G, &act, i, L + 1, ANY, NULL, &P);
+        } else {
+            query(&G, &act, i, L, ACTIVE, active, &P);
         }
         failed = P.failed;
     }
