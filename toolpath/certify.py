@@ -577,12 +577,12 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
         active = np.zeros(m, dtype=bool)
         active[changed] = True
         pairs = broadphase.box_pairs(lo, hi, active)
+        pairs = pairs[layout.non_adjacent(pairs)]
     elif not few:                           # sparse paths: the sweep, in blocks, with little memory
         pairs = sweep_pairs(lo, hi, SWEEP_DENSITY * m + 1000, keep=layout.non_adjacent)
         if pairs is None and grid:          # dense in every axis
             pairs = broadphase.box_pairs(lo, hi)
-    if pairs is not None:
-        pairs = pairs[layout.non_adjacent(pairs)]
+            pairs = pairs[layout.non_adjacent(pairs)]
     del lo, hi
     if few and not grid:
         pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
