@@ -87,14 +87,16 @@ def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
         # 3D (2D walks cross themselves); on these a split corner fails its hull test in round 0
         P = random_walk(300, 3, 100.0, seed=100 + (8, 12, 17, 19)[seed - 8])
     real = certify_module._check_once
-    out = []
+    out, patched = [], []
     for incremental in (False, True):                        # every pair every round / changed ones
         with monkeypatch.context() as m:
             if not incremental:
-                m.setattr(certify_module, "_check_once", lambda path, layout, alpha, changed=None:
-                          real(path, layout, alpha, None))
+                m.setattr(certify_module, "_check_once", lambda path, layout, alpha, changed=None,
+                          carried=None: real(path, layout, alpha, None, None))
             else:
                 m.setattr(certify_module, "INCREMENTAL_SHARE", 1.0)
+                real_patch = certify_module._patch
+                m.setattr(certify_module, "_patch", lambda *a: (patched.append(1), real_patch(*a))[1])
             try:
                 cert = certify(P, alpha, False, "split", "refine")
                 out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified,
@@ -106,6 +108,8 @@ def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
         return
     assert np.array_equal(out[0][0], out[1][0]) and out[0][1:] == out[1][1:]
     assert out[0][1] >= 1 and out[0][2] > 0                 # refined, then checked incrementally
+    if seed >= 8:                # every round after the first computed only the changed segments' regions
+        assert len(patched) == out[0][1]
     assert out[0][3] or seed == 11
 
 
@@ -129,3 +133,60 @@ def test_cli_output_does_not_depend_on_the_window(monkeypatch, tmp_path, args):
         assert chk.exit_code == 4                            # a random walk has corners
         outputs.append((out.read_bytes(), chk.output))
     assert outputs[0] == outputs[1]
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_segments_curve_has_the_paths_segments(seed):
+    """The curve of a few segments (runs with one real neighbour each side, throw-away edges between
+    breaks) has exactly their Bézier points: open and closed paths, corners inside, at and next to runs,
+    runs at both ends and across the wrap."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(8, 200))
+    closed = seed % 3 == 0
+    P = random_walk(n, 2 + seed % 2, 10.0, seed=seed)
+    breaks = [] if closed else np.unique(rng.integers(1, n - 1, int(rng.integers(0, n // 3 + 1))))
+    path = Path(P, float(rng.choice([0.5, 0.0, 1.0, 0.3])), closed, breaks=breaks)
+    whole = path.curve().bezier
+    m = path.n_segments
+    picks = [np.unique(rng.integers(0, m, int(rng.integers(1, m + 1)))), np.array([0, m - 1]),
+             np.arange(m), np.array([int(rng.integers(m))])]
+    for segs in picks:
+        curve, local = path.segments_curve(segs)
+        assert np.array_equal(curve.bezier[local], whole[segs]), (seed, segs)
+
+
+@pytest.mark.parametrize("seed, alpha, closed", [(108, 0.5, False), (112, 0.7, False), (7, 0.5, True),
+                                                  (3, 0.5, False)])
+def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
+    """Every incremental pass (regions of the changed segments only, the rest carried over and
+    renumbered) gives the very regions, deviation bounds, local flags and findings of a full pass over
+    the same path."""
+    import toolpath.certify as certify_module
+    real = certify_module._check_once
+    compared = []
+
+    def both(path, layout, alpha_, changed=None, carried=None):
+        before = len(patched)
+        out = real(path, layout, alpha_, changed, carried)
+        if carried is not None and changed is not None and len(changed) < 0.2 * path.n_segments:
+            assert len(patched) == before + 1                # took the incremental path, no fallback
+            full = real(path, layout, alpha_, None, None)
+            g, h = out[-1], full[-1]
+            for x, y in ((g.a, h.a), (g.b, h.b), (g.rad, h.rad), (g.dev, h.dev), (g.local, h.local)):
+                assert np.array_equal(x, y)
+            assert out[0] == full[0] and np.array_equal(out[1], full[1]) and out[5] == full[5]
+            assert out[3] == [p for p in full[3] if any(q in set(changed.tolist()) for q in p)]
+            compared.append(len(changed))
+        return out
+
+    monkeypatch.setattr(certify_module, "_check_once", both)
+    real_patch, patched = certify_module._patch, []
+    monkeypatch.setattr(certify_module, "_patch", lambda *a: (real_patch(*a), patched.append(1))[0])
+    P = random_walk(300, 3, 100.0, seed=seed)
+    if closed:
+        P = np.vstack([P, P[0] + [0.3, -0.2, 0.1]])
+    try:
+        certify(P, alpha, closed, "split", "refine")
+    except NotCertifiedError:
+        pass
+    assert compared                                          # incremental passes ran and were compared

@@ -23,8 +23,10 @@ Paper: Yuksel, Schaefer & Keyser, *Parameterization and applications of Catmull-
   levels by radius, O(n log n)); exact tests follow: separating axes for oriented
   boxes (2D), segment–segment distance for capsules (3D). Sound: touching counts as overlap.
 * **Repairs** (``overlaps="refine"``): the offending polygon edges are subdivided at their midpoints (every
-  waypoint stays) and everything is re-checked, up to a limit. Polygon edges that themselves touch or cross
-  cannot be repaired and raise :class:`NotCertifiedError` naming the pair.
+  waypoint stays) and everything is re-checked, up to a limit. Once few segments change per round, a round
+  recomputes only their regions (from one curve of just those segments, :meth:`Path.segments_curve`; the
+  others are carried over, renumbered) and re-tests only the pairs that involve them. Polygon edges that
+  themselves touch or cross cannot be repaired and raise :class:`NotCertifiedError` naming the pair.
 
 For α < ½ the deviation from the polygon is unbounded in general (§4), so the result is never certified.
 """
@@ -525,43 +527,86 @@ class _Hulls:
 INCREMENTAL_SHARE = 0.2
 
 
-def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
-    """One pass of the local, split-corner and global rules over the whole path (all pieces at once),
-    window by window: only the regions (and single-precision boxes for the broad phase) are kept.
+@dataclass
+class _Geometry:
+    """What a pass keeps per segment for the next one: the region, the deviation bound and whether the
+    local rule fails. ``known``: segments carried over from the pass before (None: all computed)."""
 
-    ``changed`` (indices of segments whose curve differs from the pass before; None: all): the global
-    rule is then applied only to pairs with at least one of them, when they are few. Every other pair
-    was certified apart in that pass (a pair that overlapped had both its edges refined, so changed).
-    The hull tests of adjacent pairs (split corners; all pairs for α ≠ ½) are likewise repeated only
-    for pairs with a changed segment: a pair that failed had its edges refined too."""
+    a: np.ndarray
+    b: np.ndarray
+    rad: np.ndarray
+    dev: np.ndarray
+    local: np.ndarray
+    known: np.ndarray | None = None
+
+    def after_refine(self, todo: np.ndarray, m_new: int, changed: np.ndarray) -> "_Geometry":
+        """The same segments in the numbering after halving the edges ``todo`` (sorted): those not
+        halved move up by the halvings before them; the ``changed`` ones are left unknown."""
+        keep = np.ones(len(self.rad), dtype=bool)
+        keep[todo] = False
+        old = np.flatnonzero(keep)
+        new = old + np.searchsorted(todo, old)
+        out = _Geometry(*(np.zeros((m_new,) + x.shape[1:], dtype=x.dtype)
+                          for x in (self.a, self.b, self.rad, self.dev, self.local)),
+                        known=np.zeros(m_new, dtype=bool))
+        for src, dst in zip((self.a, self.b, self.rad, self.dev, self.local),
+                            (out.a, out.b, out.rad, out.dev, out.local)):
+            dst[new] = src[old]
+        out.known[new] = True
+        out.known[changed] = False
+        return out
+
+
+def _regions_into(geo: _Geometry, at, curve: Curve, alpha: float, rows=slice(None)):
+    """Regions, deviation bounds and local-rule flags of ``curve``'s segments ``rows`` into ``geo`` at
+    ``at``; returns the frame (for the caller's other uses)."""
+    f = bounds.frame(curve)
+    ext = bounds.segment_extents(curve, True, f)
+    reg = bounds.bounding_regions(curve, True, ext)
+    geo.a[at], geo.b[at], geo.rad[at] = reg.a[rows], reg.b[rows], reg.radius[rows]
+    geo.dev[at] = bounds.deviation_bounds(curve, True, f, ext)[rows]
+    if alpha != 0.5:
+        bad = np.zeros(curve.n_segments, dtype=bool)
+        bad[local_violations(curve, f)] = True
+        geo.local[at] = bad[rows]
+    return f
+
+
+def _patch(path: Path, layout: _Layout, alpha: float, geo: _Geometry, changed: np.ndarray, fresh):
+    """The incremental pass's geometry: only the ``changed`` segments (and the partners of the adjacent
+    pairs to re-test) are computed, from one curve of just those segments; returns the failed joins and
+    adjacent pairs. Raises ValueError where that curve cannot be built (the caller builds windows)."""
+    joins = fresh(layout.joins)
+    inner = fresh(layout.inner(0, path.n_segments)) if alpha != 0.5 else np.empty((0, 2), dtype=np.intp)
+    need = np.unique(np.concatenate([changed, joins.ravel(), inner.ravel()]))
+    if geo.known is None or not np.isin(np.flatnonzero(~geo.known), need).all():
+        raise ValueError("a segment of unknown region is not among those computed")   # never: be safe
+    curve, loc = path.segments_curve(need)
+    _regions_into(geo, need, curve, alpha, loc)
+    B = curve.bezier
+
+    def failed(pairs):
+        if not len(pairs):
+            return []
+        at = loc[np.searchsorted(need, pairs)]
+        ok = hulls_meet_only_at_joint(B[at[:, 0]], B[at[:, 1]])
+        return sorted(set(tuple(map(int, q)) for q in pairs[~ok]))
+
+    return failed(joins), failed(inner)
+
+
+def _windows_pass(path: Path, layout: _Layout, alpha: float, geo: _Geometry, fresh):
+    """The full pass's geometry, window by window, into ``geo``; the hull tests of the adjacent pairs
+    that ``fresh`` keeps. Returns the failed joins and adjacent pairs."""
     m, d = path.n_segments, path.dim
-    a, b, rad = np.empty((m, d)), np.empty((m, d)), np.empty(m)
-    lo, hi = np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32)
-    local, hmax = [], 0.0
     joins, inner = _Hulls(d), _Hulls(d)
     J = layout.joins
     by_first, by_second = np.argsort(J[:, 0], kind="stable"), np.argsort(J[:, 1], kind="stable")
     first, second = J[by_first, 0], J[by_second, 1]
     breaks = set(layout.breaks.tolist())
-    retest = None
-    if changed is not None:
-        retest = np.zeros(m, dtype=bool)
-        retest[changed] = True
-
-    def fresh(pairs):                       # the adjacent pairs whose hulls may differ from the last pass
-        return pairs if retest is None else pairs[retest[pairs].any(axis=1)]
-
     for s, curve in path.windows():
         e = s + curve.n_segments
-        f = bounds.frame(curve)
-        if alpha != 0.5:
-            local += [int(s + g) for g in local_violations(curve, f)]
-        ext = bounds.segment_extents(curve, True, f)
-        reg = bounds.bounding_regions(curve, True, ext)
-        a[s:e], b[s:e], rad[s:e] = reg.a, reg.b, reg.radius
-        box_lo, box_hi = region_boxes(reg.a, reg.b, reg.radius)
-        lo[s:e], hi[s:e] = _outward32(box_lo, -np.inf), _outward32(box_hi, np.inf)
-        hmax = max(hmax, float(bounds.deviation_bounds(curve, True, f, ext).max()))
+        _regions_into(geo, slice(s, e), curve, alpha)
         rows = np.union1d(by_first[np.searchsorted(first, s):np.searchsorted(first, e)],
                           by_second[np.searchsorted(second, s):np.searchsorted(second, e)])
         joins.see(fresh(J[rows]), s, curve.bezier)          # the joins with a segment in this window
@@ -570,7 +615,54 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
             extra += [[m - 1, 0]] if layout.closed and s == 0 and e < m else []
             inner.see(fresh(np.vstack([layout.inner(s, e), np.array(extra, dtype=np.intp).reshape(-1, 2)])),
                       s, curve.bezier)
+    return joins.finish(), inner.finish() if alpha != 0.5 else []
+
+
+def _boxes32(a, b, rad, chunk: int = 1 << 16):
+    """The regions' axis-aligned boxes in single precision, rounded outward (chunked: small temporaries)."""
+    lo, hi = np.empty(a.shape, dtype=np.float32), np.empty(a.shape, dtype=np.float32)
+    for s in range(0, len(rad), chunk):
+        box_lo, box_hi = region_boxes(a[s:s + chunk], b[s:s + chunk], rad[s:s + chunk])
+        lo[s:s + chunk], hi[s:s + chunk] = _outward32(box_lo, -np.inf), _outward32(box_hi, np.inf)
+    return lo, hi
+
+
+def _check_once(path: Path, layout: _Layout, alpha: float, changed=None, carried: _Geometry | None = None):
+    """One pass of the local, split-corner and global rules over the whole path (all pieces at once),
+    window by window: only the regions (and single-precision boxes for the broad phase) are kept.
+
+    ``changed`` (indices of segments whose curve differs from the pass before; None: all): the global
+    rule is then applied only to pairs with at least one of them, when they are few. Every other pair
+    was certified apart in that pass (a pair that overlapped had both its edges refined, so changed).
+    The hull tests of adjacent pairs (split corners; all pairs for α ≠ ½) are likewise repeated only
+    for pairs with a changed segment: a pair that failed had its edges refined too. With ``carried``
+    (the pass before's geometry, renumbered), only the changed segments' regions are computed then.
+    Returns the findings and this pass's geometry."""
+    m, d = path.n_segments, path.dim
     few = changed is not None and len(changed) < INCREMENTAL_SHARE * m
+    retest = None
+    if changed is not None:
+        retest = np.zeros(m, dtype=bool)
+        retest[changed] = True
+
+    def fresh(pairs):                       # the adjacent pairs whose hulls may differ from the last pass
+        return pairs if retest is None else pairs[retest[pairs].any(axis=1)]
+
+    geo, patched = carried, False
+    if few and carried is not None:
+        try:
+            joins_failed, inner_failed = _patch(path, layout, alpha, carried, changed, fresh)
+            patched = True
+        except ValueError:                  # the few segments' curve cannot be built: windows
+            pass
+    if not patched:
+        geo = _Geometry(np.empty((m, d)), np.empty((m, d)), np.empty(m), np.empty(m), np.zeros(m, dtype=bool))
+        joins_failed, inner_failed = _windows_pass(path, layout, alpha, geo, fresh)
+    a, b, rad = geo.a, geo.b, geo.rad
+    geo.known = None
+    lo, hi = _boxes32(a, b, rad)
+    local = np.flatnonzero(geo.local).tolist() if alpha != 0.5 else []
+    hmax = float(geo.dev.max()) if m else 0.0
     grid = broadphase.available()           # the compiled grid, where the sweep cannot serve
     pairs = None
     if few and grid:
@@ -600,7 +692,7 @@ def _check_once(path: Path, layout: _Layout, alpha: float, changed=None):
     P0i, P1i, P0j, P1j = P[i], P[(i + 1) % n], P[j], P[(j + 1) % n]
     dist = bounds.segment_distances(P0i, P1i, P0j, P1j)
     crossing = over[dist <= 1e-12 * (edge_lengths(P1i - P0i) + edge_lengths(P1j - P0j))]
-    return local, over, crossing, joins.finish(), inner.finish() if alpha != 0.5 else [], hmax
+    return local, over, crossing, joins_failed, inner_failed, hmax, geo
 
 
 def _changed_after(todo: np.ndarray, m_new: int, closed: bool) -> np.ndarray:
@@ -678,13 +770,14 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     cert.corners_split = split
     budget = MAX_INSERT_FACTOR * len(P) + 1000
     scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
-    changed = None
+    changed = carried = None
     for round_ in range(max_rounds + 1):
-        path = Path(P, alpha, open_closed, breaks=breaks)
+        path = Path(P, alpha, open_closed, breaks=breaks, check=round_ == 0)   # later: midpoints added
         layout = _Layout(path, split and closed)
         cert.path, cert.point_origin = path, origin
-        local, over, crossing, joins_failed, adjacent_failed, hmax = _check_once(
-            path, layout, alpha, None if allow_crossings else changed)
+        local, over, crossing, joins_failed, adjacent_failed, hmax, geo = _check_once(
+            path, layout, alpha, None if allow_crossings else changed,
+            None if allow_crossings else carried)
         cert.local, cert.overlap_pairs, cert.crossing_pairs = local, over, crossing
         cert.joins_failed, cert.adjacent_failed = joins_failed, adjacent_failed
         cert.max_deviation_bound = hmax
@@ -711,7 +804,10 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
                 f"{lengths.min():.3g} ({cert.inserted_points} points inserted in {round_} rounds): "
                 + _pair_text(cert, over if len(over) else np.array(joins_failed + adjacent_failed)))
         n_new = len(P) + len(todo)                      # one midpoint per halved edge
-        changed = _changed_after(todo, n_new if open_closed else n_new - 1, open_closed)
+        m_new = n_new if open_closed else n_new - 1
+        changed = _changed_after(todo, m_new, open_closed)
+        carried = geo.after_refine(todo, m_new, changed)      # the unchanged segments' regions
+        del geo
         P, mask = bounds.refine_edges(P, todo, open_closed)
         new_origin = np.full(len(P), -1, dtype=np.intp)
         new_origin[~mask] = origin

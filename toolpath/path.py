@@ -24,7 +24,9 @@ class Path(Pieces):
     of an open path where pieces meet at exact-stop corners), built window by window."""
 
     def __init__(self, points, alpha: float = 0.5, closed: bool = False, breaks=None,
-                 window: int | None = None):
+                 window: int | None = None, check: bool = True):
+        """``check=False``: build nothing yet (points known to make a valid curve, e.g. a valid path with
+        edge midpoints added); otherwise the first window (or the whole curve) is built at once."""
         self.points = np.asarray(points, dtype=float)
         self.alpha = float(alpha)
         self.closed = bool(closed)
@@ -34,7 +36,9 @@ class Path(Pieces):
         self.n_segments = n if self.closed else n - 1
         self._whole = None
         self._cached = (None, None)
-        if self.n_segments <= self.window:      # one window: build (and check) the curve right away
+        if not check:
+            pass
+        elif self.n_segments <= self.window:    # one window: build (and check) the curve right away
             self._whole = Curve(self.points, self.alpha, self.closed, breaks=self.breaks)
         else:
             self.window_curve(0)                # the same errors as a whole build, for the first window
@@ -73,6 +77,32 @@ class Path(Pieces):
         if (e < self.n_segments or self.closed) and e not in at_break:
             trail = P[(e + 1) % n]
         return Curve(P[idx], self.alpha, False, lead=lead, trail=trail, breaks=breaks)
+
+    def segments_curve(self, segs) -> tuple[Curve, np.ndarray]:
+        """One curve that holds the segments ``segs`` (sorted, unique) exactly as the whole path has them,
+        for passes that need only a few: every run of them with the real waypoint just before and just
+        after (where the path has one), the runs joined by throw-away edges between breaks. Returns the
+        curve and the local index of every segment of ``segs`` in it. Raises ValueError where a
+        throw-away edge would have zero length (a path through the same point twice): build windows."""
+        segs = np.asarray(segs, dtype=np.intp)
+        P, n, m = self.points, len(self.points), self.n_segments
+        cut = np.flatnonzero(np.diff(segs) > 3) + 1                # runs closer than that are merged
+        starts, ends = segs[np.r_[0, cut]], segs[np.r_[cut - 1, len(segs) - 1]] + 1
+        lead = (starts > 0) | self.closed                         # a real waypoint before the run
+        trail = (ends < m) | self.closed                          # ... and after it
+        first = starts - lead                                     # the run's first point
+        sizes = ends + trail + 1 - first                          # points per run
+        offset = np.cumsum(sizes) - sizes                         # where each run begins in the curve
+        idx = np.repeat(first - offset, sizes) + np.arange(int(sizes.sum()))
+        joins = offset[1:]                                        # a throw-away edge ends at each
+        inner = self.breaks[np.searchsorted(self.breaks, starts[0]):]
+        run = np.searchsorted(ends, inner, side="left")           # the run whose range holds a corner
+        keep = (run < len(ends)) & (inner >= starts[np.minimum(run, len(ends) - 1)])
+        corners = offset[run[keep]] + inner[keep] - first[run[keep]]
+        breaks = np.unique(np.concatenate([joins - 1, joins, corners]))
+        curve = Curve(P[idx % n], self.alpha, False, breaks=breaks)
+        r = np.searchsorted(ends, segs, side="right")             # the run of every segment
+        return curve, offset[r] + segs - first[r]
 
     def windows(self):
         """``(first segment, Curve)`` for every window, in order."""
