@@ -42,7 +42,23 @@ def test_csv_reads_back_to_the_same_doubles(P, chunk):
     assert "nan" not in text.lower() and "inf" not in text.lower()
 
 
-@settings(max_examples=200, deadline=None)
+@pytest.mark.parametrize("decimals", range(10))
+def test_fixed_decimals_at_the_zero_boundary(decimals):
+    """Values at and beside half a unit of the last digit, either sign: what rounds to zero is "0.00…"
+    without a sign (-0.5 at 0 decimals once printed "-0"), the rest as Python rounds it."""
+    t = 0.5 * 10.0 ** -decimals
+    near = [np.nextafter(t, 0), t, np.nextafter(t, 1), 2 * t, t / 3]
+    P = np.array([[s * v] for v in near for s in (1, -1)])
+    out = io.StringIO()
+    polyline.write_polyline_csv(out, P, decimals)
+    for v, text in zip(P[:, 0], out.getvalue().split("\n")[1:-1]):
+        expected = format(v, f".{decimals}f")
+        if float(expected) == 0:
+            expected = expected.lstrip("-")
+        assert text == expected, (v, text)
+
+
+@settings(max_examples=400, deadline=None)
 @given(tables(), st.integers(0, 9))
 def test_csv_fixed_decimals(P, decimals):
     P = np.clip(P, -1e12, 1e12)

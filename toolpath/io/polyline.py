@@ -36,6 +36,14 @@ def _shortest_rows(rows: np.ndarray) -> str:
     return text[2:-2].replace(b"],[", b"\n").decode("ascii")
 
 
+def _smallest_nonzero(decimals: int) -> float:
+    """The smallest magnitude that does not print as zero at ``decimals`` (formatting rounds correctly, so
+    it is monotone: everything below prints as zero). Half a unit of the last digit, or the double just
+    above it where that half prints as zero (a tie rounded to even, or a half that rounds down)."""
+    t = 0.5 * 10.0 ** -decimals
+    return t if float(format(t, f".{decimals}f")) != 0 else float(np.nextafter(t, np.inf))
+
+
 def _fixed_rows(rows: list, dim: int, decimals: int) -> list[str]:
     """CSV lines for ``rows`` (lists of floats) at fixed decimals; f-strings in a comprehension are the
     fastest here."""
@@ -68,14 +76,14 @@ def write_table(stream, points: np.ndarray, names, decimals: int | None = None,
         if decimals is None:
             stream.write(_shortest_rows(rows))
         else:                                         # nor "-0.000" for values that round to zero
-            rows[np.abs(rows) < 0.5 * 10.0 ** -decimals] = 0.0
+            rows[np.abs(rows) < _smallest_nonzero(decimals)] = 0.0
             stream.write("\n".join(_fixed_rows(rows.tolist(), dim, decimals)))
         stream.write("\n")
 
 
 def rounded(a: np.ndarray, decimals: int | None) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=np.float64)
-    return a if decimals is None else np.round(a, decimals)
+    return a if decimals is None else np.round(a, decimals) + 0.0     # + 0.0: no -0.0
 
 
 def write_json_doc(stream, doc) -> None:
