@@ -557,9 +557,9 @@ class _Geometry:
         return out
 
 
-def _regions_into(geo: _Geometry, at, curve: Curve, alpha: float, rows=slice(None)):
+def _regions_into(geo: _Geometry, at, curve: Curve, alpha: float, rows=slice(None)) -> None:
     """Regions, deviation bounds and local-rule flags of ``curve``'s segments ``rows`` into ``geo`` at
-    ``at``; returns the frame (for the caller's other uses)."""
+    ``at``."""
     f = bounds.frame(curve)
     ext = bounds.segment_extents(curve, True, f)
     reg = bounds.bounding_regions(curve, True, ext)
@@ -569,7 +569,6 @@ def _regions_into(geo: _Geometry, at, curve: Curve, alpha: float, rows=slice(Non
         bad = np.zeros(curve.n_segments, dtype=bool)
         bad[local_violations(curve, f)] = True
         geo.local[at] = bad[rows]
-    return f
 
 
 def _patch(path: Path, layout: _Layout, alpha: float, geo: _Geometry, changed: np.ndarray, fresh):

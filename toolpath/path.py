@@ -36,11 +36,9 @@ class Path(Pieces):
         self.n_segments = n if self.closed else n - 1
         self._whole = None
         self._cached = (None, None)
-        if not check:
-            pass
-        elif self.n_segments <= self.window:    # one window: build (and check) the curve right away
+        if check and self.n_segments <= self.window:   # one window: build (and check) the curve now
             self._whole = Curve(self.points, self.alpha, self.closed, breaks=self.breaks)
-        else:
+        elif check:
             self.window_curve(0)                # the same errors as a whole build, for the first window
 
     @property
