@@ -1,5 +1,10 @@
 """The optional C kernels of toolpath.arclength and toolpath.certify (the rest is in pyproject.toml)."""
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True),
+# sqrt without the errno branch, so that the node loops vectorize (GCC 12 ignores the file's own
+# `#pragma GCC optimize("no-math-errno")`); the results are the same.
+ARC_FLAGS = ["-fno-math-errno"]
+
+setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True,
+                             extra_compile_args=ARC_FLAGS),
                    Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True)])

@@ -17,10 +17,11 @@
 #include <math.h>
 #include <stdint.h>
 
-/* sqrt of a sum of squares: no errno branch, so it vectorizes; and never a contraction into FMA (even
- * with -march=native in CFLAGS), which would break the exact products and sums of tp_step. */
+/* Never a contraction into FMA (even with -march=native in CFLAGS), which would break the exact products
+ * and sums of tp_step. (sqrt without its errno branch, so that the node loops vectorize, comes from
+ * -fno-math-errno in setup.py: GCC 12 ignores "no-math-errno" in this pragma.) */
 #if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("no-math-errno", "fp-contract=off")
+#pragma GCC optimize("fp-contract=off")
 #elif defined(__clang__)
 #pragma clang fp contract(off)
 #endif
@@ -69,8 +70,9 @@ int64_t tp_abi(void)
 static const double EPS = 2.220446049250313e-16;
 
 /* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint. The
- * node loop is innermost, so it runs on vector registers. */
-static void node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b,
+ * node loop is innermost, so it runs on vector registers (inlined, so that it is compiled for the
+ * vector width of its caller's clone). */
+static inline __attribute__((always_inline)) void node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b,
                         const double *restrict nodes, double *restrict v)
 {
     double c = 0.5 * (a + b), h = 0.5 * (b - a);
