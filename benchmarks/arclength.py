@@ -41,15 +41,6 @@ from toolpath.arclength import ArcLength  # noqa: E402
 from toolpath.curve import Curve  # noqa: E402
 
 
-def best(f, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = f()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
-
-
 def interleaved(fs, repeat=3):
     """Best time of every function in ``fs``, the runs alternating between them (noise hits all alike)."""
     times = [[] for _ in fs]
@@ -142,6 +133,7 @@ def main(argv=None):
     ap.add_argument("--baseline", metavar="REV", help="compare with toolpath/arclength.py of this revision")
     ap.add_argument("--sizes", default="1000,10000,100000", help="waypoint counts (comma separated)")
     ap.add_argument("--no-end-to-end", action="store_true")
+    ap.add_argument("--repeat", type=int, default=5, help="timed runs of each (best taken; default 5)")
     ap.add_argument("--numpy-form", action="store_true",
                     help="also time this tree without its compiled kernel (the numpy fallback)")
     args = ap.parse_args(argv)
@@ -158,14 +150,17 @@ def main(argv=None):
         P = random_walk(n, 3, 100.0, seed=n)
         curve = Curve(P, 0.5)
         step = ArcLength(curve).total / (10 * curve.n_segments)
-        # The lengths pass (the constructor is lazy: `.total` makes it compute every segment length).
-        builds, _ = interleaved([lambda m=m: m.ArcLength(curve).total for _, m in versions])
-        costs, outs = interleaved([lambda m=m: m.sample_step(curve, step) for _, m in versions])
-        N = len(outs[-1][0])
+        N = len(current.sample_step(curve, step)[0])
         rng = np.random.default_rng(0)
         u = np.sort(rng.uniform(0, curve.n_segments, N))
         seg, t = curve.split_parameter(u)
-        floor, _ = best(lambda: curve.segment_eval(seg, t))
+        # All timings alternate in one loop: the lengths pass (the constructor is lazy: `.total` makes it
+        # compute every segment length), sample_step of every version, and the floor.
+        k = len(versions)
+        times, outs = interleaved([lambda m=m: m.ArcLength(curve).total for _, m in versions]
+                                  + [lambda m=m: m.sample_step(curve, step) for _, m in versions]
+                                  + [lambda: curve.segment_eval(seg, t)], repeat=args.repeat)
+        builds, costs, floor, outs = times[:k], times[k:2 * k], times[-1], outs[k:2 * k]
         picks = np.unique(np.concatenate([[0, 1, N - 2], rng.integers(0, N - 1, 200)]))
         ref = reference_cumulative(curve)
         for (name, _), build, cost, (pts, _) in zip(versions, builds, costs, outs):

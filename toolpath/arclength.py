@@ -290,9 +290,9 @@ class ArcLength:
 
         Each window is built once: its samples are located while it exists, and the segment lengths
         are kept as a by-product (so ``total`` and the piece lengths are known once the generator is
-        exhausted). Positions are formed as unevaluated pairs relative to the window (the piece's start
-        offset from the compensated prefix sums plus the exact product j·step), so no rounding of a
-        long sum enters.
+        exhausted, and ``step_counts``, the multiples placed per piece). Positions are formed as
+        unevaluated pairs relative to the window (the piece's start offset from the compensated prefix
+        sums plus the exact product j·step), so no rounding of a long sum enters.
         """
         curve = self.curve
         m = curve.n_segments
@@ -320,11 +320,13 @@ class ArcLength:
             cand[s0 >= e0] = 0
             if cand.any():
                 sg, t, which, j = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
+                del w                        # its memory is free for what the caller does with the samples
                 if len(sg):
                     next_j[k] += np.bincount(which, minlength=len(k))      # pieces come in order
                     yield sg, t, k[which], j
         self._lengths = lengths
         self._chi, self._clo = chi, clo
+        self.step_counts = next_j.astype(np.intp)
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
@@ -671,12 +673,9 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
     off = curve.piece_offsets
-    K = len(off) - 1
-    count = np.zeros(K, dtype=np.intp)                       # multiples per piece (j = 0 .. count − 1)
-    chunks = []                                              # the samples' points, window by window
-    for sg, t, pc, _ in arc.step_windows(step):
-        chunks.append(curve.segment_eval(sg, t))
-        count[pc[0]:pc[-1] + 1] += np.bincount(pc - pc[0])   # pieces come in order
+    # The located samples, window by window; evaluated once it is known which of them are kept.
+    chunks = [(sg, t) for sg, t, _, _ in arc.step_windows(step)]
+    count = arc.step_counts                                  # multiples per piece (j = 0 .. count − 1)
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
     len_hi, len_lo = _two_diff(arc._chi[off[1:]], arc._chi[off[:-1]])
@@ -686,15 +685,19 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     rem[on_end] += step
     # Samples come piece by piece with j = 0, 1, … (step_windows): piece k holds [first, first + count).
     first = np.cumsum(count) - count
-    pts = np.empty((int(count.sum()) + 1, curve.dim))
-    n = 0
-    while chunks:                                           # move the chunks over, freeing as we go
-        X = chunks.pop(0)
-        pts[n:n + len(X)] = X
-        n += len(X)
-    if on_end.any():                                         # that last multiple is the endpoint itself
-        pts = np.delete(pts, (first + count - 1)[on_end], axis=0)
-        first -= np.cumsum(on_end) - on_end
+    drop = (first + count - 1)[on_end]                       # last multiples that are the endpoint itself
+    pts = np.empty((int(count.sum()) - len(drop) + 1, curve.dim))
+    n = start = 0
+    while chunks:                                           # evaluate chunk by chunk, freeing as we go
+        sg, t = chunks.pop(0)
+        stop = start + len(sg)
+        here = drop[(drop >= start) & (drop < stop)] - start
+        if len(here):
+            sg, t = np.delete(sg, here), np.delete(t, here)
+        pts[n:n + len(sg)] = curve.segment_eval(sg, t)
+        n += len(sg)
+        start = stop
+    first -= np.cumsum(on_end) - on_end
     starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
