@@ -694,7 +694,7 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
         here = drop[(drop >= start) & (drop < stop)] - start
         if len(here):
             sg, t = np.delete(sg, here), np.delete(t, here)
-        pts[n:n + len(sg)] = curve.segment_eval(sg, t)
+        curve.segment_eval(sg, t, out=pts[n:n + len(sg)])
         n += len(sg)
         start = stop
     first -= np.cumsum(on_end) - on_end
