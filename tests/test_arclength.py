@@ -306,3 +306,35 @@ def test_step_over_pieces_restarts_at_every_corner():
         assert len(pts[starts[k]:stop]) == len(q)
         assert np.abs(pts[starts[k]:stop] - q).max() <= 1e-9 * S
         assert abs(rem[k] - r) <= 1e-9 * S and 0 < rem[k] <= S
+
+
+def test_step_pieces_whose_length_is_a_multiple_of_the_step():
+    """Straight pieces 4 and 3 long at S = 0.5, between curved ones, streamed over 2-segment windows:
+    their last multiple is their endpoint (kept once, with a last step of S), wherever the window and
+    chunk boundaries fall; the other pieces are sampled as alone."""
+    from toolpath.arclength import step_polyline
+    rng = np.random.default_rng(4)
+    head = np.cumsum(rng.uniform(0.3, 1.0, (5, 2)), axis=0) - np.array([[0.0, 6.0]])
+    head[-1] = [0.0, 0.0]
+    line_x = np.array([[1.0, 0.0], [2.5, 0.0], [4.0, 0.0]])             # (0,0) -> (4,0): length 4
+    line_y = np.array([[4.0, 1.0], [4.0, 2.2], [4.0, 3.0]])             # (4,0) -> (4,3): length 3
+    tail = np.array([4.0, 3.0]) + np.cumsum(rng.uniform(0.3, 1.0, (5, 2)), axis=0)
+    P = np.vstack([head, line_x, line_y, tail])
+    br = [4, 7, 10]
+    c = Curve(P, 0.5, breaks=br)
+    S = 0.5
+    for window in (2, 3, 64):
+        pts, starts, rem = step_polyline(c, S, ArcLength(c, window=window))
+        assert np.isfinite(pts).all() and len(starts) == 4
+        x_piece = pts[starts[1]:starts[2] + 1]
+        y_piece = pts[starts[2]:starts[3] + 1]
+        assert len(x_piece) == 9 and len(y_piece) == 7, window
+        assert np.abs(x_piece - np.column_stack([np.arange(9) * S, np.zeros(9)])).max() <= 1e-9 * S
+        assert np.abs(y_piece - np.column_stack([np.full(7, 4.0), np.arange(7) * S])).max() <= 1e-9 * S
+        assert abs(rem[1] - S) <= 1e-12 * S and abs(rem[2] - S) <= 1e-12 * S
+        cuts = [0] + br + [len(P) - 1]
+        for k in (0, 3):
+            q, r = sample_step(Curve(P[cuts[k]:cuts[k + 1] + 1], 0.5), S)
+            stop = starts[k + 1] + 1 if k + 1 < len(starts) else len(pts)
+            assert len(pts[starts[k]:stop]) == len(q) and np.abs(pts[starts[k]:stop] - q).max() <= 1e-9 * S
+            assert abs(rem[k] - r) <= 1e-9 * S
