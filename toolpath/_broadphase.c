@@ -80,6 +80,7 @@ typedef struct {
     int64_t *start;                  /* mask + 2 */
     Entry *entries;                  /* the boxes, bucket by bucket */
     uint64_t present;                /* bit L: the table holds a box of level L */
+    uint64_t owns;                   /* bit L: the table holds a box whose own level is L */
 } Table;
 
 static inline int64_t cell(double x, double origin, double inv)
@@ -227,7 +228,7 @@ static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t 
     while (buckets < 2 * (uint64_t)n)
         buckets <<= 1;
     T->mask = buckets - 1;
-    T->present = 0;
+    T->present = T->owns = 0;
     T->start = calloc(buckets + 2, sizeof(int64_t));
     T->entries = malloc((size_t)(n > 0 ? n : 1) * sizeof(Entry));
     if (!T->start || !T->entries) {
@@ -241,6 +242,7 @@ static int table_build(Table *T, const Geometry *G, const int64_t *ids, int64_t 
             if (L > (every ? G->top : G->level[i]))
                 break;
             T->present |= 1ull << L;
+            T->owns |= 1ull << G->level[i];
             cell_range(G, i, L, lo_c, hi_c);
             for (int64_t d = 0; d < dim; d++)
                 c[d] = lo_c[d];
@@ -282,10 +284,14 @@ static void query(const Geometry *G, const Table *T, int64_t i, int from, int ru
     int64_t dim = G->dim, lo_c[MAXDIM], hi_c[MAXDIM], c[MAXDIM];
     const float *li = G->lo + i * dim, *hi = G->hi + i * dim;
     int own = G->level[i];
+    /* ACTIVE reports at the higher own level only: above i's own level, only where an active box has
+     * its own level (the others' entries there are never reported from i). */
+    uint64_t levels = rule == ACTIVE ? T->present & ((T->owns & ~((2ull << own) - 1)) | 1ull << own)
+                                     : T->present;
     for (int L = from; L < LEVELS; L++) {
-        if (!(T->present >> L))
+        if (!(levels >> L))
             break;
-        if (!(T->present >> L & 1))
+        if (!(levels >> L & 1))
             continue;
         cell_range(G, i, L, lo_c, hi_c);
         for (int64_t k = 0; k < dim; k++)
