@@ -172,7 +172,7 @@ def main(argv=None):
             print(f"| {n} | {name} | {len(pts)} | {build * 1e3:.1f} | {cost / len(pts) * 1e6:.3f} | "
                   f"{floor / N * 1e6:.3f} | {cost / floor:.2f} | {err:.1e} | {sp} |", flush=True)
     if not args.no_end_to_end:
-        end_to_end(args.baseline)
+        end_to_end(args.baseline, repeat=args.repeat)
 
 
 TRIVIAL = """

@@ -673,8 +673,9 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
     off = curve.piece_offsets
-    # The located samples, window by window; evaluated once it is known which of them are kept.
-    chunks = [(sg, t) for sg, t, _, _ in arc.step_windows(step)]
+    # The samples' points, window by window (evaluated while the window is at hand: a Path keeps the
+    # curve of one window only).
+    chunks = [curve.segment_eval(sg, t) for sg, t, _, _ in arc.step_windows(step)]
     count = arc.step_counts                                  # multiples per piece (j = 0 .. count − 1)
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
@@ -688,14 +689,14 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     drop = (first + count - 1)[on_end]                       # last multiples that are the endpoint itself
     pts = np.empty((int(count.sum()) - len(drop) + 1, curve.dim))
     n = start = 0
-    while chunks:                                           # evaluate chunk by chunk, freeing as we go
-        sg, t = chunks.pop(0)
-        stop = start + len(sg)
+    while chunks:                                           # move the chunks over, freeing as we go
+        X = chunks.pop(0)
+        stop = start + len(X)
         here = drop[(drop >= start) & (drop < stop)] - start
         if len(here):
-            sg, t = np.delete(sg, here), np.delete(t, here)
-        curve.segment_eval(sg, t, out=pts[n:n + len(sg)])
-        n += len(sg)
+            X = np.delete(X, here, axis=0)
+        pts[n:n + len(X)] = X
+        n += len(X)
         start = stop
     first -= np.cumsum(on_end) - on_end
     starts = first
