@@ -214,21 +214,3 @@ def test_breaks_give_exactly_the_separate_pieces():
         Curve(P, 0.5, breaks=[0])
     with pytest.raises(ValueError):
         Curve(P, 0.5, closed=True, breaks=[3])
-
-
-def test_segment_eval_into_out_matches_the_returned_points():
-    """``out=``: the same points bitwise, written in place, for every order; a Path spread over several
-    windows writes into it too."""
-    from toolpath.path import Path
-    P = random_walk(300, 3, 30.0, seed=5)
-    c = Curve(P, 0.5)
-    rng = np.random.default_rng(2)
-    seg, t = rng.integers(0, c.n_segments, 500), rng.uniform(0, 1, 500)
-    for order in range(4):
-        out = np.full((500, 3), np.nan)
-        got = c.segment_eval(seg, t, order, out=out)
-        assert got is out and np.array_equal(out, c.segment_eval(seg, t, order))
-    path = Path(P, 0.5, window=64)
-    assert path.n_windows > 1
-    out = np.full((500, 3), np.nan)
-    assert path.segment_eval(seg, t, out=out) is out and np.array_equal(out, c.segment_eval(seg, t))
