@@ -190,3 +190,19 @@ def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
     except NotCertifiedError:
         pass
     assert compared                                          # incremental passes ran and were compared
+
+
+def test_window_curves_kept_are_the_last_two_asked_for(monkeypatch):
+    """Window curves are cached two at a time, least recently asked for dropped first; a kept curve is
+    the one a fresh build gives."""
+    from toolpath import path as path_module
+    P = random_walk(300, 3, 30.0, seed=9)
+    p = Path(P, 0.5, window=100)
+    built = []
+    original = path_module.Path._build
+    monkeypatch.setattr(path_module.Path, "_build", lambda self, s, e: built.append(s) or original(self, s, e))
+    for k in (0, 1, 0, 1, 2, 0, 1):
+        curve = p.window_curve(k)
+        assert np.array_equal(curve.bezier, original(p, 100 * k, min(p.n_segments, 100 * (k + 1))).bezier)
+    # Window 0 was built with the path. 2 dropped 0 (1 had been asked for last), then 0 dropped 1.
+    assert built == [100, 200, 0, 100]

@@ -17,6 +17,8 @@ from toolpath.curve import Curve, Pieces
 
 #: Segments per window: a window's curve and its temporaries stay within some tens of megabytes.
 WINDOW = 1 << 16
+#: Window curves kept at once (about 20 MB each in 3D).
+KEEP = 2
 
 
 class Path(Pieces):
@@ -35,7 +37,7 @@ class Path(Pieces):
         n = len(self.points)
         self.n_segments = n if self.closed else n - 1
         self._whole = None
-        self._cached = (None, None)
+        self._cached = {}                                   # window index -> its curve, the last KEEP
         if check and self.n_segments <= self.window:   # one window: build (and check) the curve now
             self._whole = Curve(self.points, self.alpha, self.closed, breaks=self.breaks)
         elif check:
@@ -56,13 +58,18 @@ class Path(Pieces):
         return self._whole
 
     def window_curve(self, k: int) -> Curve:
-        """The curve of window ``k`` (segments ``k·window`` up to the next window), the last one kept."""
+        """The curve of window ``k`` (segments ``k·window`` up to the next window). The last ``KEEP``
+        asked for are kept: passes run through the windows in order, one after another (certification,
+        then sampling), so the two last of one pass are the first two of the next when a path has two."""
         if self.n_windows == 1:
             return self.curve()
-        if self._cached[0] != k:
-            self._cached = (None, None)                     # drop the old window before building
-            self._cached = (k, self._build(k * self.window, min(self.n_segments, (k + 1) * self.window)))
-        return self._cached[1]
+        curve = self._cached.pop(k, None)
+        if curve is None:
+            while len(self._cached) >= KEEP:                # drop the oldest before building
+                del self._cached[next(iter(self._cached))]
+            curve = self._build(k * self.window, min(self.n_segments, (k + 1) * self.window))
+        self._cached[k] = curve                             # the most recent last
+        return curve
 
     def _build(self, s: int, e: int) -> Curve:
         P, n = self.points, len(self.points)
