@@ -25,8 +25,9 @@ def test_windows_are_the_segments_of_the_whole_curve(closed):
     assert np.array_equal(B, whole.bezier)
     rng = np.random.default_rng(0)
     seg, t = rng.integers(0, whole.n_segments, 2000), rng.uniform(size=2000)
-    for order in (0, 1, 2):
-        assert np.array_equal(path.segment_eval(seg, t, order), whole.segment_eval(seg, t, order))
+    for sg in (seg, np.sort(seg)):                                # any order, and along the path
+        for order in (0, 1, 2):
+            assert np.array_equal(path.segment_eval(sg, t, order), whole.segment_eval(sg, t, order))
     assert np.array_equal(path.coef(1030, 1100), whole.coef(1030, 1100))
 
 
