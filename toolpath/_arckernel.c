@@ -72,8 +72,9 @@ static const double EPS = 2.220446049250313e-16;
 /* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint. The
  * node loop is innermost, so it runs on vector registers (inlined, so that it is compiled for the
  * vector width of its caller's clone). */
-static inline __attribute__((always_inline)) void node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b,
-                        const double *restrict nodes, double *restrict v)
+static inline __attribute__((always_inline)) void
+node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b, const double *restrict nodes,
+            double *restrict v)
 {
     double c = 0.5 * (a + b), h = 0.5 * (b - a);
     for (int n = 0; n < NN; n++)

@@ -135,12 +135,9 @@ class Path(Pieces):
         out = np.empty(seg.shape + (self.dim,))
         flat_seg, flat_t, flat_out = seg.ravel(), t.ravel(), out.reshape(-1, self.dim)
         w = flat_seg // self.window
-        if len(w) < 2 or (w[1:] >= w[:-1]).all():          # in window order (samples along the path):
-            order_ = None                                   # every window's points are one slice
-            cuts = np.searchsorted(w, np.arange(self.n_windows + 1))
-        else:
-            order_ = np.argsort(w, kind="stable")
-            cuts = np.searchsorted(w[order_], np.arange(self.n_windows + 1))
+        # In window order (samples along the path) every window's points are one slice: no sorting.
+        order_ = None if (w[1:] >= w[:-1]).all() else np.argsort(w, kind="stable")
+        cuts = np.searchsorted(w if order_ is None else w[order_], np.arange(self.n_windows + 1))
         for k in np.flatnonzero(np.diff(cuts)):
             sel = slice(cuts[k], cuts[k + 1]) if order_ is None else order_[cuts[k]:cuts[k + 1]]
             flat_out[sel] = self.window_curve(int(k)).segment_eval(flat_seg[sel] - k * self.window,
