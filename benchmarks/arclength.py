@@ -223,15 +223,24 @@ def end_to_end(baseline=None, repeat=3):
             subprocess.run(["tar", "-x", "-C", export], input=archive, check=True)
             trees.insert(0, (f"baseline {baseline}", export))
 
+        # Bytecode is cached (outside the trees) as an installed package has it: without, every run
+        # compiles toolpath's modules again (~0.05 s for the CLI's), which an install does once.
+        cache = os.path.join(d, "pycache")
+
         def run(args, tree):
             # cwd outside any tree: `python -m` puts the cwd first on sys.path, ahead of PYTHONPATH.
-            env = dict(os.environ, PYTHONPATH=tree)
+            env = dict(os.environ, PYTHONPATH=tree, PYTHONPYCACHEPREFIX=cache)
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
             t0 = time.perf_counter()
             subprocess.run([sys.executable, *args], check=True, env=env, capture_output=True, cwd=d)
             return time.perf_counter() - t0
 
         smooth = ["-m", "toolpath", "smooth", src, "-o", os.path.join(d, "a.csv"), "-q", "--step", repr(step)]
         runs = {}
+        for name, tree in trees:                         # once untimed: the bytecode cache is filled
+            run(smooth + ["--corners", "ignore", "--overlaps", "ignore"], tree)
+        for name, script in scripts.items():
+            run([script, src, os.path.join(d, "b.csv"), "10"], str(ROOT))
         for _ in range(repeat):
             for name, tree in trees:
                 runs.setdefault((name, "ignore"), []).append(

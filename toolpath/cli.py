@@ -198,7 +198,11 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     bar = progress.for_cli(bool(quiet))          # stderr only, and only on a terminal
     try:
         progress.report(bar, "certifying", 0, 1)
-        cert = pipeline.certify_path(prep, corners, overlaps, obs, clearance)
+        if fmt in ("gcode", "bezier"):
+            cert = pipeline.certify_path(prep, corners, overlaps, obs, clearance)
+        else:                                    # the samples are taken alongside where they can be
+            cert, samples = pipeline.certify_and_sample(prep, corners, overlaps, obs, clearance, count=count,
+                                                        step=step, tolerance=tolerance)
         progress.report(bar, "certifying", 1, 1)
     finally:
         if bar is not None:
@@ -222,7 +226,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     bar = progress.for_cli(bool(quiet))
     try:
         progress.report(bar, "sampling", 0, 1)
-        sampling = pipeline.sample_path(cert.path, count=count, step=step, tolerance=tolerance)
+        sampling = samples()
         progress.report(bar, "sampling", 1, 1)
         pieces = sampling.pieces
         from toolpath.io import polyline

@@ -1,11 +1,13 @@
 """The one-way flow of ``toolpath smooth``: waypoints → pieces (Curves) → samples, plus the report.
 
-The CLI parses options and calls :func:`prepare`, :func:`certify_path` and :func:`sample_path`; the
-library prints nothing: warnings are collected in ``Prepared.warnings``.
+The CLI parses options and calls :func:`prepare`, :func:`certify_path` and :func:`sample_path` (or
+:func:`certify_and_sample`, which does both, side by side where it can); the library prints nothing:
+warnings are collected in ``Prepared.warnings``.
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -104,6 +106,73 @@ def sample_path(curves: list[Curve], count: int | None = None, step: float | Non
         return _sample_path(curves, step=step, count=count, tolerance=tolerance)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+
+class Samples:
+    """What :func:`certify_and_sample` hands back for the samples: call it for the
+    :class:`~toolpath.arclength.Sampling` of the certified path (or the error that sampling raised).
+    ``used_early`` tells whether they were taken while the path was being certified."""
+
+    def __init__(self, path, modes: dict, early: dict | None):
+        self._path, self._modes, self._early = path, modes, early
+        self.used_early = early is not None
+
+    def __call__(self):
+        if self._early is None:
+            return sample_path(self._path, **self._modes)
+        if "error" in self._early:
+            raise self._early["error"]
+        return self._early["sampling"]
+
+
+def _may_stay_as_given(prep: Prepared, corners: str) -> bool:
+    """Whether the certified path can be the path as given: no corner to split (refinement cannot be
+    foreseen without doing it)."""
+    if corners != "split":
+        return True
+    from toolpath.certify import corner_violations
+    return len(corner_violations(prep.waypoints.points, prep.closed)[0]) == 0
+
+
+def _is_as_given(path, prep: Prepared) -> bool:
+    """The certified ``path`` is the path through the prepared waypoints: same points, no breaks."""
+    points = prep.waypoints.points
+    return (path.closed == prep.closed and path.alpha == prep.alpha and len(path.breaks) == 0
+            and (path.points is points or np.array_equal(path.points, points)))
+
+
+def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "refine", obstacles=None,
+                       clearance: float | None = None, **modes) -> tuple:
+    """:func:`certify_path` and the samples of the certified path (``modes``: the keywords of
+    :func:`sample_path`): returns ``(cert, samples)``, ``samples()`` giving the
+    :class:`~toolpath.arclength.Sampling` or raising what sampling raised, so that the caller reports the
+    certificate first, as when the two run one after the other.
+
+    Where the certified path is likely to be the path as given (no obstacles, no corner to split), that
+    path is sampled on a second thread while it is certified: numpy and the compiled kernels release the
+    GIL, so on two cores the two run side by side. Those samples are used only when the certified path
+    is that path (no refinement either); they are then the very numbers that sampling it afterwards gives
+    (the same curve and code). Otherwise they are dropped and the certified path is sampled.
+    """
+    if obstacles is not None or not _may_stay_as_given(prep, corners):
+        cert = certify_path(prep, corners, overlaps, obstacles, clearance)
+        return cert, Samples(cert.path, modes, None)
+    from toolpath.path import Path
+    early: dict = {}
+
+    def run() -> None:
+        try:
+            early["sampling"] = sample_path(Path(prep.waypoints.points, prep.alpha, prep.closed), **modes)
+        except BaseException as exc:             # handed to the caller if these samples are used
+            early["error"] = exc
+
+    worker = threading.Thread(target=run, name="toolpath-sampling", daemon=True)
+    worker.start()
+    try:
+        cert = certify_path(prep, corners, overlaps, obstacles, clearance)
+    finally:
+        worker.join()
+    return cert, Samples(cert.path, modes, early if _is_as_given(cert.path, prep) else None)
 
 
 def sample_pieces(curves: list[Curve], count: int | None = None, step: float | None = None,
