@@ -154,3 +154,21 @@ def test_arclength_suite_on_the_numpy_form():
                            str(ROOT / "tests" / "test_arclength.py")],
                           cwd=ROOT, env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def test_folded_tables_are_the_full_map():
+    """The C file's halved map (sums and differences of the values at x and −x, arckernel.fold) gives the
+    F series and the knot values of the full map, for any values: to the rounding of the products."""
+    M = np.hstack([arclength._VALUES_TO_F, arclength._VALUES_TO_KF[:, 1:-1]])
+    even, odd = arckernel.fold(M)
+    h = arckernel.NODES // 2
+    for v in np.random.default_rng(2).uniform(0.0, 5.0, (20, arckernel.NODES)):
+        u = np.r_[v[:h] + v[:h:-1], v[h]]
+        w = v[:h] - v[:h:-1]
+        ou, ow = u @ even, w @ odd
+        F = np.empty(42)
+        F[1::2], F[2::2], F[0] = ou[:21], ow[:20], ou[21] + ow[20]
+        knots = ou[22:28] + ow[21:27]
+        full = v @ M
+        assert np.abs(np.r_[F, knots] - full).max() <= 1e-14 * np.abs(v).sum()
+        assert not ou[28:].any() and not ow[27:].any()

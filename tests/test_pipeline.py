@@ -86,3 +86,11 @@ def test_a_sampling_error_comes_when_the_samples_are_asked_for():
     assert cert.certified and samples.used_early
     with pytest.raises(UsageError, match="count"):
         samples()
+
+
+def test_long_paths_are_sampled_after_certification(monkeypatch):
+    """Above EARLY_SAMPLING_MAX waypoints both passes' memory is not held at once."""
+    monkeypatch.setattr(pipeline, "EARLY_SAMPLING_MAX", len(spiral()) - 1)
+    cert, samples = pipeline.certify_and_sample(prepared(spiral()), "ignore", "ignore", step=0.37)
+    ref = one_after_the_other(prepared(spiral()), "ignore", "ignore", step=0.37)[1]
+    assert not samples.used_early and np.array_equal(samples().points, ref.points)

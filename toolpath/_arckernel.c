@@ -16,6 +16,7 @@
 #include <Python.h>
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 /* Never a contraction into FMA (even with -march=native in CFLAGS), which would break the exact products
  * and sums of tp_step. (sqrt without its errno branch, so that the node loops vectorize, comes from
@@ -47,12 +48,19 @@
 #define T_TOL (NF + 7 * NK)
 #define T_CURV (T_TOL + 1)
 #define TABW (T_CURV + 1)
-#define TCOLS (NF + NK - 1)       /* the F series and F at the inner knots: 48 = 3 blocks of 16 */
+#define NH (NN / 2)               /* node pairs x, -x (the middle node is 0) */
+#define TU 32                     /* columns of the folded table maps (see Consts): 2 blocks of 16 */
+_Static_assert(TU >= NF / 2 + NK && NN % 2 == 1 && NF % 2 == 0, "folded table layout");
 
 typedef struct {
     const double *nodes;      /* NN, ascending in [-1, 1] */
     const double *panel_rows; /* NN x 4: values -> c0, c_{N-1}, c_N of the speed series, the Gauss rule */
-    const double *table_rows; /* NN x TCOLS: values (times half) -> F series (NF), F at the inner knots */
+    /* values (times half) -> the F series and F at the inner knots, folded: with u_n = v_n + v_{NN-1-n}
+     * and w_n = v_n - v_{NN-1-n} (n < NH; u_NH = v_NH), even maps u (NH+1 x TU) to F_1, F_3, .., F_41,
+     * the even part of F_0, then of F at the NK-1 inner knots, zeros; odd maps w (NH x TU) to F_2, ..,
+     * F_40, the odd parts of F_0 and of the knots, zeros. (The nodes are symmetric, and F_k for odd k depends on
+     * the even part of v only, for even k >= 2 on the odd part only: half the products of a full map.) */
+    const double *table_even, *table_odd;
     const double *kx;         /* NK+1 knots in [-1, 1] */
     double tail;              /* accept a panel when its last coefficients are below tail * c0 + noise */
     double min_width;         /* ... or when it is this narrow */
@@ -64,7 +72,7 @@ typedef struct {
 /* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
 int64_t tp_abi(void)
 {
-    return 3;
+    return 4;
 }
 
 static const double EPS = 2.220446049250313e-16;
@@ -111,18 +119,34 @@ static inline void rowcomb4(const double *restrict v, const double *restrict M, 
         out[c0 + k] = (a[k] + (n < NN ? v[n] * M[n * ncol + c0 + k] : 0.0)) + a[4 + k];
 }
 
-static inline void rowcomb16(const double *restrict v, const double *restrict M, int ncol, int c0,
-                             double *restrict out)
+/* Four doubles as one value (GCC and clang vector extensions): a vector register of the clone's width,
+ * or two SSE2 registers, without the compiler having to find the vectors (left to itself it unrolled
+ * the rows and shuffled across them). */
+typedef double v4d __attribute__((vector_size(32)));
+
+/* out[0..16) = v @ M[:, c0:c0+16) for v (nrows) and M (nrows x ncol): 16 columns accumulated in four
+ * vectors, row after row. */
+static inline __attribute__((always_inline)) void
+rowcomb16(const double *restrict v, int nrows, const double *restrict M, int ncol, int c0,
+          double *restrict out)
 {
-    double a[16] = {0};
-    for (int n = 0; n < NN; n++) {
+    v4d a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, r0, r1, r2, r3;
+#pragma GCC unroll 1
+    for (int n = 0; n < nrows; n++) {
         const double *row = M + n * ncol + c0;
-        double vn = v[n];
-        for (int k = 0; k < 16; k++)
-            a[k] += vn * row[k];
+        memcpy(&r0, row, sizeof r0);
+        memcpy(&r1, row + 4, sizeof r1);
+        memcpy(&r2, row + 8, sizeof r2);
+        memcpy(&r3, row + 12, sizeof r3);
+        a0 += v[n] * r0;
+        a1 += v[n] * r1;
+        a2 += v[n] * r2;
+        a3 += v[n] * r3;
     }
-    for (int k = 0; k < 16; k++)
-        out[c0 + k] = a[k];
+    memcpy(out, &a0, sizeof a0);
+    memcpy(out + 4, &a1, sizeof a1);
+    memcpy(out + 8, &a2, sizeof a2);
+    memcpy(out + 12, &a3, sizeof a3);
 }
 
 /* Adaptive panels of m segments: the accepted panels (segment, a, b, length, speeds at the nodes) in
@@ -201,18 +225,26 @@ VECTOR_CLONES
 static void build_table(const double *dc, int64_t dim, const double *noise, const Consts *K,
                         int64_t seg, double a, double b, double plen, const double *pv, double *T)
 {
-    double v[NN], out[TCOLS], kF[NK + 1], kV[NK + 1];
+    double u[NH + 1], w[NH], ou[TU], ow[TU], kF[NK + 1], kV[NK + 1];
     double half = 0.5 * (b - a);
-    for (int n = 0; n < NN; n++)
-        v[n] = pv[n] * half;                          /* dF/dx at the nodes, x in [-1, 1] */
-    for (int c0 = 0; c0 < TCOLS; c0 += 16)
-        rowcomb16(v, K->table_rows, TCOLS, c0, out);
-    for (int k = 0; k < NF; k++)
-        T[T_F + k] = out[k];
+    for (int n = 0; n < NH; n++) {                    /* dF/dx at the nodes (x in [-1, 1]), folded */
+        u[n] = (pv[n] + pv[NN - 1 - n]) * half;
+        w[n] = (pv[n] - pv[NN - 1 - n]) * half;
+    }
+    u[NH] = pv[NH] * half;
+    for (int c0 = 0; c0 < TU; c0 += 16) {
+        rowcomb16(u, NH + 1, K->table_even, TU, c0, ou + c0);
+        rowcomb16(w, NH, K->table_odd, TU, c0, ow + c0);
+    }
+    for (int j = 0; 2 * j + 1 < NF; j++)
+        T[T_F + 2 * j + 1] = ou[j];
+    for (int j = 1; 2 * j < NF; j++)
+        T[T_F + 2 * j] = ow[j - 1];
+    T[T_F] = ou[NF / 2] + ow[NF / 2 - 1];
     kF[0] = 0.0;                                      /* F(-1) = 0 and F(1) = the panel length */
     kF[NK] = plen;
     for (int j = 1; j < NK; j++)
-        kF[j] = out[NF + j - 1];
+        kF[j] = ou[NF / 2 + j] + ow[NF / 2 - 1 + j];
     for (int j = 0; j <= NK; j++)
         kV[j] = speed(dc, dim, seg, a + half * (K->kx[j] + 1.0)) * half;
     double mono = -INFINITY;

@@ -20,13 +20,36 @@ _D = ctypes.c_double
 
 
 class _Consts(ctypes.Structure):
-    _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_rows", _P), ("kx", _P), ("tail", _D),
-                ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
+    _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_even", _P), ("table_odd", _P), ("kx", _P),
+                ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
 
 
-ABI = 3                               # tp_abi() of the C file this module calls
+ABI = 4                               # tp_abi() of the C file this module calls
 NODES = 41                            # NN in the C file
 TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
+FOLDED = 32                           # TU in the C file: columns of the folded table maps
+
+
+def fold(table_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The map ``table_rows`` (values at the symmetric nodes → F series F₀..F₄₁, then F at the 6 inner
+    knots) as the C file takes it (see ``Consts``): ``even`` (21 × 32) on the sums u of the values at x
+    and −x, ``odd`` (20 × 32) on their differences w (28 and 27 columns used, then zeros). Exact in exact arithmetic; the part of a column of
+    one parity on the other fold (rounding, ≤ 1e-15 of the map) is dropped, and checked to be no more."""
+    M = np.asarray(table_rows, dtype=float)
+    h = NODES // 2
+    E = np.vstack([0.5 * (M[:h] + M[:h:-1]), M[h:h + 1]])          # (21, 48): rows n < 20, then the middle
+    O = 0.5 * (M[:h] - M[:h:-1])                                   # (20, 48)
+    nf = 42
+    odd_k, even_k = np.arange(1, nf, 2), np.arange(2, nf, 2)
+    scale = np.abs(M).max()
+    if max(np.abs(O[:, odd_k]).max(), np.abs(E[:, even_k]).max()) > 1e-15 * scale:
+        raise ValueError("the F series map is not of the parity the folded tables assume")
+    mixed = np.r_[0, nf:M.shape[1]]                                 # F₀ and the knots: both folds
+    even = np.hstack([E[:, odd_k], E[:, mixed]])
+    odd = np.hstack([O[:, even_k], O[:, mixed]])
+    even, odd = (np.hstack([a, np.zeros((len(a), FOLDED - a.shape[1]))]) for a in (even, odd))
+    assert even.shape == (h + 1, FOLDED) and odd.shape == (h, FOLDED)
+    return np.ascontiguousarray(even), np.ascontiguousarray(odd)
 
 
 def _ptr(a: np.ndarray) -> int:
@@ -38,9 +61,13 @@ class Kernel:
 
     def __init__(self, lib, *, nodes, panel_rows, table_rows, kx, tail, min_width, max_depth, max_panels,
                  truncated):
-        self._arrays = [np.ascontiguousarray(a, dtype=float) for a in (nodes, panel_rows, table_rows, kx)]
-        if [a.shape for a in self._arrays] != TABLE_SHAPES:
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (nodes, panel_rows, table_rows, kx)]
+        if [a.shape for a in arrays] != TABLE_SHAPES:
             raise ValueError("arc-length tables do not match the compiled kernel")
+        nodes, panel_rows, table_rows, kx = arrays
+        if not np.array_equal(nodes, -nodes[::-1]):
+            raise ValueError("the compiled kernel needs nodes symmetric about 0")
+        self._arrays = [nodes, panel_rows, *fold(table_rows), kx]
         self._consts = _Consts(*map(_ptr, self._arrays), tail, min_width, max_depth, max_panels, truncated)
         self.max_panels = max_panels
         lib.tp_panels.restype = _I

@@ -125,9 +125,17 @@ class Samples:
         return self._early["sampling"]
 
 
+#: Waypoints up to which the path is sampled while it is certified. Both passes' memory is then held at
+#: once: at 10⁷ waypoints `smooth --step` peaked at 2,463 MiB so (1,739 MiB one after the other), above
+#: the 2 GB that 10⁷ waypoints must stay within; at 2·10⁶ it stays below 600 MiB.
+EARLY_SAMPLING_MAX = 2_000_000
+
+
 def _may_stay_as_given(prep: Prepared, corners: str) -> bool:
     """Whether the certified path can be the path as given: no corner to split (refinement cannot be
     foreseen without doing it)."""
+    if len(prep.waypoints.points) > EARLY_SAMPLING_MAX:
+        return False
     if corners != "split":
         return True
     from toolpath.certify import corner_violations
@@ -148,11 +156,12 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     :class:`~toolpath.arclength.Sampling` or raising what sampling raised, so that the caller reports the
     certificate first, as when the two run one after the other.
 
-    Where the certified path is likely to be the path as given (no obstacles, no corner to split), that
-    path is sampled on a second thread while it is certified: numpy and the compiled kernels release the
-    GIL, so on two cores the two run side by side. Those samples are used only when the certified path
-    is that path (no refinement either); they are then the very numbers that sampling it afterwards gives
-    (the same curve and code). Otherwise they are dropped and the certified path is sampled.
+    Where the certified path is likely to be the path as given (no obstacles, no corner to split, at
+    most :data:`EARLY_SAMPLING_MAX` waypoints), that path is sampled on a second thread while it is
+    certified: numpy and the compiled kernels release the GIL, so on two cores the two run side by side.
+    Those samples are used only when the certified path is that path (no refinement either); they are
+    then the very numbers that sampling it afterwards gives (the same curve and code). Otherwise they
+    are dropped and the certified path is sampled.
     """
     if obstacles is not None or not _may_stay_as_given(prep, corners):
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
