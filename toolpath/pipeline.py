@@ -179,8 +179,11 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     worker.start()
     try:
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
-    finally:
-        worker.join()
+    except BaseException as exc:
+        if not isinstance(exc, KeyboardInterrupt):   # an interrupt does not wait (a daemon thread)
+            worker.join()
+        raise
+    worker.join()
     return cert, Samples(cert.path, modes, early if _is_as_given(cert.path, prep) else None)
 
 
