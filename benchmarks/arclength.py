@@ -202,8 +202,9 @@ np.savetxt(sys.argv[2], pts, delimiter=",", header="x,y,z", comments="")
 def end_to_end(baseline=None, repeat=3):
     """`toolpath smooth --step` on a 100k-waypoint walk into ~10^6 points, against the trivial pipelines,
     all alternating in one run. With `--corners ignore --overlaps ignore` the path is smoothed as given
-    (what the step accuracy is checked on); with the default repairs this walk gets 24,980 corners split
-    and 12 rounds of refinement."""
+    (what the step accuracy is checked on), and sampled on a second thread while it is certified (two
+    cores; the trivial pipelines use one); with the default repairs this walk gets 24,980 corners split
+    and 12 rounds of refinement, and is sampled after them."""
     P = random_walk(100_000, 3, 100.0, seed=7)
     curve = Curve(P, 0.5)
     step = ArcLength(curve).total / 1_000_000
@@ -251,7 +252,8 @@ def end_to_end(baseline=None, repeat=3):
                 runs.setdefault((name, ""), []).append(run([script, src, os.path.join(d, "b.csv"), str(rows)],
                                                            str(ROOT)))
     base, base_np = min(runs[("trivial", "")]), min(runs[("trivial numpy", "")])
-    print(f"\nend to end, 100k waypoints -> {rows} points (best of {repeat}, alternating):\n")
+    print(f"\nend to end, 100k waypoints -> {rows} points (best of {repeat}, alternating; smooth with the "
+          f"rules ignored samples on a second thread while it certifies):\n")
     print("| pipeline | s | ratio to trivial (toolpath's reader and writer) | ratio to trivial (numpy loadtxt/savetxt) |")
     print("|---|---|---|---|")
     print(f"| trivial: read, evaluate at uniform parameters, write | {base:.2f} | 1 | {base / base_np:.2f} |")
