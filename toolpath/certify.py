@@ -729,7 +729,7 @@ def _wp(pair) -> str:
 
 def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "report",
             overlaps: str = "report", origin=None, max_rounds: int = MAX_ROUNDS,
-            allow_crossings: bool = False) -> Certificate:
+            allow_crossings: bool = False, corners_found=None) -> Certificate:
     """Certify the path through ``points`` (distinct consecutive waypoints), applying the policies.
 
     ``corners``: ``split`` (pieces meeting at exact-stop corners), ``error`` (raise), ``ignore`` (go on,
@@ -742,7 +742,8 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     non-adjacent edge — a roadmap planner's path may cross its own earlier part, which no robot minds —
     the curve must cross there too. Such pairs are then not an error: they are kept in
     ``crossing_pairs`` and reported, the overlaps within one segment of them are left alone (refining
-    cannot separate them), and the certificate covers every other rule and pair.
+    cannot separate them), and the certificate covers every other rule and pair. ``corners_found``: what
+    :func:`corner_violations` returns for these points, when the caller has it already.
     """
     if corners not in CORNER_POLICIES:
         raise UsageError(f"corners policy must be one of {', '.join(CORNER_POLICIES)}, got {corners!r}")
@@ -757,7 +758,7 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     elif alpha != 0.5:
         cert.notes.append(f"alpha {alpha:g} != 1/2: the adjacent rule is checked with exact hull tests, "
                           "since the paper's pi/3 angle is proven for alpha = 1/2 only")
-    at, ang = corner_violations(P, closed)
+    at, ang = corner_violations(P, closed) if corners_found is None else corners_found
     cert.corner_violations = [(int(origin[v]), float(x)) for v, x in zip(at, ang)]
     if len(at) and corners == "error":
         raise NotCertifiedError(f"{len(at)} corner{'s' if len(at) > 1 else ''} at or below 60°: " +

@@ -71,14 +71,14 @@ def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine
     return _certify(prep, corners, overlaps)
 
 
-def _certify(prep: Prepared, corners: str, overlaps: str):
+def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
     """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (zero
     or extreme edges) is an input error."""
     from toolpath.certify import certify
     from toolpath.report import input_origin
     try:
         return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
-                       origin=input_origin(prep))
+                       origin=input_origin(prep), corners_found=corners_found)
     except ValueError as exc:
         raise InputError(str(exc), prep.waypoints.source) from None
 
@@ -131,17 +131,6 @@ class Samples:
 EARLY_SAMPLING_MAX = 2_000_000
 
 
-def _may_stay_as_given(prep: Prepared, corners: str) -> bool:
-    """Whether the certified path can be the path as given: no corner to split (refinement cannot be
-    foreseen without doing it)."""
-    if len(prep.waypoints.points) > EARLY_SAMPLING_MAX:
-        return False
-    if corners != "split":
-        return True
-    from toolpath.certify import corner_violations
-    return len(corner_violations(prep.waypoints.points, prep.closed)[0]) == 0
-
-
 def _is_as_given(path, prep: Prepared) -> bool:
     """The certified ``path`` is the path through the prepared waypoints: same points, no breaks."""
     points = prep.waypoints.points
@@ -163,8 +152,13 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     then the very numbers that sampling it afterwards gives (the same curve and code). Otherwise they
     are dropped and the certified path is sampled.
     """
-    if obstacles is not None or not _may_stay_as_given(prep, corners):
+    if obstacles is not None or len(prep.waypoints.points) > EARLY_SAMPLING_MAX:
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
+        return cert, Samples(cert.path, modes, None)
+    from toolpath.certify import corner_violations
+    found = corner_violations(prep.waypoints.points, prep.closed)       # handed on: found once
+    if corners == "split" and len(found[0]):     # the path will be split: nothing to sample early
+        cert = _certify(prep, corners, overlaps, found)
         return cert, Samples(cert.path, modes, None)
     from toolpath.path import Path
     early: dict = {}
@@ -178,7 +172,7 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     worker = threading.Thread(target=run, name="toolpath-sampling", daemon=True)
     worker.start()
     try:
-        cert = certify_path(prep, corners, overlaps, obstacles, clearance)
+        cert = _certify(prep, corners, overlaps, found)
     except BaseException as exc:
         if not isinstance(exc, KeyboardInterrupt):   # an interrupt does not wait (a daemon thread)
             worker.join()
