@@ -58,8 +58,9 @@ typedef struct {
     /* values (times half) -> the F series and F at the inner knots, folded: with u_n = v_n + v_{NN-1-n}
      * and w_n = v_n - v_{NN-1-n} (n < NH; u_NH = v_NH), even maps u (NH+1 x TU) to F_1, F_3, .., F_41,
      * the even part of F_0, then of F at the NK-1 inner knots, zeros; odd maps w (NH x TU) to F_2, ..,
-     * F_40, the odd parts of F_0 and of the knots, zeros. (The nodes are symmetric, and F_k for odd k depends on
-     * the even part of v only, for even k >= 2 on the odd part only: half the products of a full map.) */
+     * F_40, the odd parts of F_0 and of the knots, zeros. (The nodes are symmetric, and F_k for odd k
+     * depends on the even part of v only, for even k >= 2 on the odd part only: half the products of a
+     * full map.) */
     const double *table_even, *table_odd;
     const double *kx;         /* NK+1 knots in [-1, 1] */
     double tail;              /* accept a panel when its last coefficients are below tail * c0 + noise */

@@ -33,8 +33,9 @@ FOLDED = 32                           # TU in the C file: columns of the folded 
 def fold(table_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The map ``table_rows`` (values at the symmetric nodes → F series F₀..F₄₁, then F at the 6 inner
     knots) as the C file takes it (see ``Consts``): ``even`` (21 × 32) on the sums u of the values at x
-    and −x, ``odd`` (20 × 32) on their differences w (28 and 27 columns used, then zeros). Exact in exact arithmetic; the part of a column of
-    one parity on the other fold (rounding, ≤ 1e-15 of the map) is dropped, and checked to be no more."""
+    and −x, ``odd`` (20 × 32) on their differences w (28 and 27 columns used, then zeros). Exact in exact
+    arithmetic; the part of a column of one parity on the other fold (rounding, ≤ 1e-15 of the map) is
+    dropped, and checked to be no more."""
     M = np.asarray(table_rows, dtype=float)
     h = NODES // 2
     E = np.vstack([0.5 * (M[:h] + M[:h:-1]), M[h:h + 1]])          # (21, 48): rows n < 20, then the middle

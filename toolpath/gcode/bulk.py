@@ -16,7 +16,8 @@ _POINT, _MINUS, _SPACE = ord("."), ord("-"), ord(" ")
 # The four ASCII digits of every number 0 … 9999: one table look-up replaces four divisions. (Built by
 # columns: from 10⁴ formatted strings it cost 10–40 ms of every command's start.)
 _I4 = np.arange(10000)
-_LUT4 = (np.column_stack([_I4 // 1000, _I4 // 100 % 10, _I4 // 10 % 10, _I4 % 10]) + ord("0")).astype(np.uint8)
+_LUT4 = (np.column_stack([_I4 // 1000, _I4 // 100 % 10, _I4 // 10 % 10, _I4 % 10])
+         + ord("0")).astype(np.uint8)
 del _I4
 
 
