@@ -7,6 +7,7 @@
  * an extension module only so that setuptools compiles it at install time; the module has no methods.
  *
  * Layouts (all C-contiguous doubles):
+ *   coef   the power basis c0..c3 of the window's segments (a view of the curve's): coef[q*qstride + i*dim + c]
  *   dc     derivative coefficients C'(t) = d0 + d1 t + d2 t^2, segment-major: dc[(i*3 + q)*dim + c]
  *   pv     the speeds at the NN nodes of every panel (P x NN), kept by tp_panels for the tables
  *   table  per panel, TABW doubles: the F series (NF), then per knot interval F0, 1/w, A0..A3 (6*NK),
@@ -70,10 +71,28 @@ typedef struct {
     int64_t truncated;        /* terms of F in the first, cheap Newton step */
 } Consts;
 
+/* One window of segments and its panels: the inputs coef..cap, the rest written by tp_panels. The arrays
+ * are parts of one buffer laid out by arckernel.py (Panels there), so that a call converts one pointer. */
+typedef struct {
+    const double *coef;       /* see the layouts above */
+    int64_t qstride, m, dim;
+    const Consts *K;
+    int64_t cap;              /* room for this many panels */
+    int64_t P;                /* the panel count (only the first cap are stored) */
+    double *dc;               /* m x 3 x dim */
+    double *noise;            /* m: the rounding level of the speed, 64 eps (|d0| + |d1| + |d2|) */
+    double *seglen;           /* m: segment lengths (the sums of their panels) */
+    double *shi, *slo;        /* m+1: their compensated prefix sums, hi + lo */
+    int64_t *pseg;            /* cap: a panel's segment */
+    double *pa, *pb, *plen;   /* cap: its interval of t and its length */
+    double *phi, *plo;        /* cap+1: compensated prefix sums of the panel lengths */
+    double *pv;               /* cap x NN: the speeds at its nodes */
+} Panels;
+
 /* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
 int64_t tp_abi(void)
 {
-    return 4;
+    return 5;
 }
 
 static const double EPS = 2.220446049250313e-16;
@@ -150,20 +169,51 @@ rowcomb16(const double *restrict v, int nrows, const double *restrict M, int nco
     memcpy(out + 12, &a3, sizeof a3);
 }
 
-/* Adaptive panels of m segments: the accepted panels (segment, a, b, length, speeds at the nodes) in
- * order of segment and a, and every segment's length (the sum of its panels). Returns the panel count,
- * at most max_panels * m; only the first cap panels are written (call again with more room if the
- * count exceeds it). A panel is split at its slowest node, kept within its middle 80%, depth first,
- * left half first. */
-VECTOR_CLONES
-int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K,
-                  int64_t cap, double *seglen, int64_t *pseg, double *pa, double *pb, double *plen,
-                  double *pv)
+/* Prefix sums of x[0..n) as hi + lo (hi[0] = lo[0] = 0): hi adds in order, lo adds the rounding error of
+ * every addition (TwoSum, exact). The same sums as arclength.compensated_cumsum. */
+static void compensated_prefix(const double *x, int64_t n, double *hi, double *lo)
 {
-    int64_t P = 0;
+    double h = 0.0, l = 0.0;
+    hi[0] = lo[0] = 0.0;
+    for (int64_t i = 0; i < n; i++) {
+        double s = h + x[i], bp = s - h;
+        l += (h - (s - bp)) + (x[i] - bp);
+        h = s;
+        hi[i + 1] = h;
+        lo[i + 1] = l;
+    }
+}
+
+/* Adaptive panels of the window's m segments: their derivative coefficients and noise levels, the
+ * accepted panels (segment, a, b, length, speeds at the nodes) in order of segment and a, every
+ * segment's length (the sum of its panels) and the prefix sums of both lengths. Returns the panel count
+ * P, at most max_panels * m; only the first cap panels are written, and their prefix sums only when all
+ * fit (call again with more room if P exceeds cap). A panel is split at its slowest node, kept within
+ * its middle 80%, depth first, left half first. */
+VECTOR_CLONES
+int64_t tp_panels(Panels *W)
+{
+    const Consts *K = W->K;
+    int64_t m = W->m, dim = W->dim, qs = W->qstride, cap = W->cap, P = 0;
+    double *dc = W->dc;
     double v[NN], sa[STACK], sb[STACK];
     int64_t sd[STACK];
+    const double *c1 = W->coef + qs, *c2 = c1 + qs, *c3 = c2 + qs;
+    for (int64_t i = 0; i < m; i++) {                 /* C' = c1 + 2 c2 t + 3 c3 t^2 (Eq. 2) */
+        double n0 = 0.0, n1 = 0.0, n2 = 0.0;
+        for (int64_t k = 0; k < dim; k++) {
+            double d0 = c1[i * dim + k], d1 = 2.0 * c2[i * dim + k], d2 = 3.0 * c3[i * dim + k];
+            dc[(3 * i) * dim + k] = d0;
+            dc[(3 * i + 1) * dim + k] = d1;
+            dc[(3 * i + 2) * dim + k] = d2;
+            n0 += d0 * d0;
+            n1 += d1 * d1;
+            n2 += d2 * d2;
+        }
+        W->noise[i] = (64.0 * EPS) * ((sqrt(n0) + sqrt(n1)) + sqrt(n2));
+    }
     for (int64_t i = 0; i < m; i++) {
+        double noise = W->noise[i];
         int64_t top = 0, count = 0;
         double L = 0.0;
         sa[0] = 0.0; sb[0] = 1.0; sd[0] = 0; top = 1;
@@ -175,15 +225,15 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
             double c[4];
             rowcomb4(v, K->panel_rows, 4, 0, c);
             double t1 = fabs(c[1]), t2 = fabs(c[2]);
-            int ok = (t1 > t2 ? t1 : t2) <= K->tail * fabs(c[0]) + noise[i];
+            int ok = (t1 > t2 ? t1 : t2) <= K->tail * fabs(c[0]) + noise;
             ok |= (b - a) <= K->min_width;
             ok |= depth >= K->max_depth || count + top + 2 > K->max_panels;
             if (ok) {
                 double len = (0.5 * (b - a)) * c[3];
                 if (P < cap) {
-                    pseg[P] = i; pa[P] = a; pb[P] = b; plen[P] = len;
+                    W->pseg[P] = i; W->pa[P] = a; W->pb[P] = b; W->plen[P] = len;
                     for (int n = 0; n < NN; n++)
-                        pv[P * NN + n] = v[n];
+                        W->pv[P * NN + n] = v[n];
                 }
                 P++; count++;
                 L += len;
@@ -198,8 +248,12 @@ int64_t tp_panels(const double *dc, int64_t m, int64_t dim, const double *noise,
                 sa[top] = a; sb[top] = mid; sd[top] = depth + 1; top++;
             }
         }
-        seglen[i] = L;
+        W->seglen[i] = L;
     }
+    compensated_prefix(W->seglen, m, W->shi, W->slo);
+    if (P <= cap)
+        compensated_prefix(W->plen, P, W->phi, W->plo);
+    W->P = P;
     return P;
 }
 
@@ -371,14 +425,11 @@ typedef struct {
     double tables[CACHE][TABW];
 } Window;
 
-static void window_init(Window *W, const double *dc, int64_t m, int64_t dim, const double *noise,
-                        const Consts *K, int64_t P, const int64_t *pseg, const double *pa, const double *pb,
-                        const double *plen, const double *phi, const double *plo, const double *pv,
-                        double atol, int64_t max_iter)
+static void window_init(Window *W, const Panels *Pn, double atol, int64_t max_iter)
 {
-    W->dc = dc; W->m = m; W->dim = dim; W->noise = noise; W->K = K; W->P = P; W->pseg = pseg;
-    W->pa = pa; W->pb = pb; W->plen = plen; W->phi = phi; W->plo = plo; W->pv = pv; W->atol = atol;
-    W->max_iter = max_iter; W->hint = 0; W->block = 0;
+    W->dc = Pn->dc; W->m = Pn->m; W->dim = Pn->dim; W->noise = Pn->noise; W->K = Pn->K; W->P = Pn->P;
+    W->pseg = Pn->pseg; W->pa = Pn->pa; W->pb = Pn->pb; W->plen = Pn->plen; W->phi = Pn->phi;
+    W->plo = Pn->plo; W->pv = Pn->pv; W->atol = atol; W->max_iter = max_iter; W->hint = 0; W->block = 0;
     for (int k = 0; k < CACHE; k++)
         W->slot_panel[k] = W->slot_block[k] = -1;
 }
@@ -474,18 +525,12 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
     return nb;
 }
 
-#define WINDOW_ARGS const double *dc, int64_t m, int64_t dim, const double *noise, const Consts *K, \
-    int64_t P, const int64_t *pseg, const double *pa, const double *pb, const double *plen, \
-    const double *phi, const double *plo, const double *pv
-#define WINDOW_INIT(W, atol, max_iter) \
-    window_init(&W, dc, m, dim, noise, K, P, pseg, pa, pb, plen, phi, plo, pv, atol, max_iter)
-
-/* n arc lengths s + s_lo from the window start -> (local segment, t). */
-void tp_locate(WINDOW_ARGS, int64_t n, const double *s, const double *s_lo, double atol,
+/* n arc lengths s + s_lo from the window start (panels of tp_panels) -> (local segment, t). */
+void tp_locate(const Panels *Pn, int64_t n, const double *s, const double *s_lo, double atol,
                int64_t max_iter, int64_t *out_seg, double *out_t)
 {
     Window W;
-    WINDOW_INIT(W, atol, max_iter);
+    window_init(&W, Pn, atol, max_iter);
     for (int64_t done = 0; done < n;) {
         int nb = (int)(n - done < BLK ? n - done : BLK);
         done += locate_block(&W, s + done, s_lo + done, nb, out_seg + done, out_t + done);
@@ -502,22 +547,27 @@ static inline void two_product(double a, double b, double *p, double *e)
     *e = ((ah * bh - *p) + ah * bl + al * bh) + al * bl;
 }
 
-/* The samples at exact arc lengths j*step from the start of each of the pieces meeting this window:
- * piece k starts at ps_hi[k] + ps_lo[k] from the window start and leaves it at end_hi[k] + end_lo[k];
- * its samples j = first_j[k], first_j[k] + 1, ... (at most count[k]) are those before it leaves. Writes
- * (local segment, t, k, j) per sample and returns how many. */
-int64_t tp_step(WINDOW_ARGS, int64_t npieces, const double *ps_hi, const double *ps_lo,
-                const double *end_hi, const double *end_lo, const double *first_j, const int64_t *count,
-                double step, double atol, int64_t max_iter,
-                int64_t *out_seg, double *out_t, int64_t *out_piece, double *out_j)
+/* The samples at exact arc lengths j*step from the start of each of the pieces meeting this window
+ * (panels of tp_panels). pieces holds 6 rows of npieces: piece k starts at ps_hi[k] + ps_lo[k] from the
+ * window start and leaves it at end_hi[k] + end_lo[k]; its samples j = first_j[k], first_j[k] + 1, ...
+ * (at most count[k], in total at most cap) are those before it leaves. out holds 2 rows of cap, per
+ * sample the local segment (int64) and t, then per piece the count of its samples (int64, npieces).
+ * Returns the sample count. */
+int64_t tp_step(const Panels *Pn, int64_t npieces, const double *pieces, double step, double atol,
+                int64_t max_iter, int64_t cap, double *out)
 {
+    const double *ps_hi = pieces, *ps_lo = pieces + npieces, *end_hi = pieces + 2 * npieces;
+    const double *end_lo = pieces + 3 * npieces, *first_j = pieces + 4 * npieces, *count = pieces + 5 * npieces;
+    int64_t *out_seg = (int64_t *)out, *placed = (int64_t *)(out + 2 * cap);
+    double *out_t = out + cap;
     Window W;
-    WINDOW_INIT(W, atol, max_iter);
+    window_init(&W, Pn, atol, max_iter);
     double s[BLK], s_lo[BLK];
     int64_t n = 0;
     int nb = 0;
     for (int64_t k = 0; k < npieces; k++) {
-        for (int64_t c = 0; c < count[k]; c++) {
+        int64_t c = 0;
+        for (int64_t ck = (int64_t)count[k]; c < ck && n + nb < cap; c++) {
             double jj = first_j[k] + (double)c, ph, pl;
             two_product(jj, step, &ph, &pl);
             double rs = ph + ps_hi[k];                  /* TwoSum(ph, ps_hi) */
@@ -526,7 +576,6 @@ int64_t tp_step(WINDOW_ARGS, int64_t npieces, const double *ps_hi, const double 
             if (!((rs - end_hi[k]) + (rl - end_lo[k]) < 0.0))
                 break;
             s[nb] = rs; s_lo[nb] = rl;
-            out_piece[n + nb] = k; out_j[n + nb] = jj;
             if (++nb == BLK) {
                 int done = 0;
                 while (done < nb)
@@ -536,6 +585,7 @@ int64_t tp_step(WINDOW_ARGS, int64_t npieces, const double *ps_hi, const double 
                 nb = 0;
             }
         }
+        placed[k] = c;
     }
     for (int done = 0; done < nb;)
         done += locate_block(&W, s + done, s_lo + done, nb - done, out_seg + n + done, out_t + n + done);

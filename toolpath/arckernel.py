@@ -24,7 +24,21 @@ class _Consts(ctypes.Structure):
                 ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
 
 
-ABI = 4                               # tp_abi() of the C file this module calls
+# The arrays of `Panels` in the C file, in the order of its fields, with their lengths in doubles for m
+# segments of dimension dim and room for cap panels: the parts of one buffer.
+_PARTS = ("dc", "noise", "seglen", "shi", "slo", "pseg", "pa", "pb", "plen", "phi", "plo", "pv")
+
+
+def _part_lengths(m: int, dim: int, cap: int) -> tuple[int, ...]:
+    return (3 * m * dim, m, m, m + 1, m + 1, cap, cap, cap, cap, cap + 1, cap + 1, cap * NODES)
+
+
+class _Panels(ctypes.Structure):
+    _fields_ = [("coef", _P), ("qstride", _I), ("m", _I), ("dim", _I), ("K", _P), ("cap", _I), ("P", _I)] \
+        + [(name, _P) for name in _PARTS]
+
+
+ABI = 5                               # tp_abi() of the C file this module calls
 NODES = 41                            # NN in the C file
 TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
 FOLDED = 32                           # TU in the C file: columns of the folded table maps
@@ -54,7 +68,12 @@ def fold(table_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
+    """The address of a contiguous array's data: through the buffer protocol where the array is writable
+    and not empty (0.3 µs), else by ``a.ctypes`` (1 µs)."""
+    try:
+        return ctypes.addressof(ctypes.c_char.from_buffer(a))
+    except (TypeError, ValueError, BufferError):
+        return a.ctypes.data
 
 
 class Kernel:
@@ -70,73 +89,72 @@ class Kernel:
             raise ValueError("the compiled kernel needs nodes symmetric about 0")
         self._arrays = [nodes, panel_rows, *fold(table_rows), kx]
         self._consts = _Consts(*map(_ptr, self._arrays), tail, min_width, max_depth, max_panels, truncated)
+        self._consts_at = ctypes.addressof(self._consts)
         self.max_panels = max_panels
         lib.tp_panels.restype = _I
-        lib.tp_panels.argtypes = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P]
-        window = [_P, _I, _I, _P, _P, _I, _P, _P, _P, _P, _P, _P, _P]     # WINDOW_ARGS of the C file
+        lib.tp_panels.argtypes = [_P]
         lib.tp_locate.restype = None
-        lib.tp_locate.argtypes = window + [_I, _P, _P, _D, _I, _P, _P]
+        lib.tp_locate.argtypes = [_P, _I, _P, _P, _D, _I, _P, _P]
         lib.tp_step.restype = _I
-        lib.tp_step.argtypes = window + [_I, _P, _P, _P, _P, _P, _P, _D, _D, _I, _P, _P, _P, _P]
+        lib.tp_step.argtypes = [_P, _I, _P, _D, _D, _I, _I, _P]
         self._lib = lib
 
-    def panels(self, dc: np.ndarray, noise: np.ndarray):
-        """Adaptive panels of the segments with derivative coefficients ``dc`` (m, 3, dim), C order:
-        (segment lengths (m,), panel segment, a, b, length, speeds at the nodes (P, 41)), panels in
-        order of segment and a."""
-        m, _, dim = dc.shape
-        assert dc.flags.c_contiguous and dc.dtype == float and noise.flags.c_contiguous
+    def window(self, coef: np.ndarray) -> "_Window":
+        """The adaptive panels of the segments with power basis ``coef`` (4, m, dim) (a view of a curve's:
+        each coefficient's (m, dim) block C-contiguous), for :meth:`_Window.locate` and :meth:`_Window.step`."""
+        _, m, dim = coef.shape
+        if coef.dtype != float or coef.strides[1:] != (8 * dim, 8) or coef.strides[0] % 8:
+            coef = np.ascontiguousarray(coef, dtype=float)
         cap = 2 * m + 16                      # typically 1.1–1.6 panels per segment; else once more
         while True:
-            seglen = np.empty(m)
-            pseg = np.empty(cap, dtype=np.int64)
-            pa, pb, plen = np.empty(cap), np.empty(cap), np.empty(cap)
-            pv = np.empty((cap, NODES))
-            n = self._lib.tp_panels(_ptr(dc), m, dim, _ptr(noise), ctypes.byref(self._consts), cap,
-                                    _ptr(seglen), _ptr(pseg), _ptr(pa), _ptr(pb), _ptr(plen), _ptr(pv))
-            if n <= cap:
-                return seglen, pseg[:n], pa[:n], pb[:n], plen[:n], pv[:n]
-            cap = n
-
-    def window(self, dc, noise, pseg, pa, pb, plen, phi, plo, pv) -> "_Window":
-        """The panels of one window, for :meth:`_Window.locate` and :meth:`_Window.step`."""
-        return _Window(self, dc, noise, pseg, pa, pb, plen, phi, plo, pv)
+            w = _Window(self, coef, cap)
+            if w.n_panels <= cap:
+                return w
+            cap = w.n_panels
 
 
 class _Window:
-    """One window's panels as the C functions take them (the arrays are kept alive with it)."""
+    """One window's segments and panels, in one buffer laid out as `Panels` of the C file (kept alive
+    here with the coefficients): ``segment_lengths`` (m,), ``prefix`` (their compensated prefix sums, a
+    pair of (m+1,)), ``n_panels``."""
 
-    def __init__(self, kernel, dc, noise, pseg, pa, pb, plen, phi, plo, pv):
-        arrays = (dc, noise, pseg, pa, pb, plen, phi, plo, pv)
-        assert all(a.flags.c_contiguous for a in arrays) and pseg.dtype == np.int64
+    def __init__(self, kernel, coef, cap):
+        _, m, dim = coef.shape
+        lengths = _part_lengths(m, dim, cap)
+        offsets = np.cumsum((0,) + lengths[:-1]).tolist()
+        # The speeds at the nodes apart: one buffer of both made glibc map fresh pages for every
+        # window (its size is at the adaptive mmap threshold), which cost more than the panels.
+        self._buf, self._pv = buf, pv = np.empty(offsets[-1]), np.empty(lengths[-1])
+        base = _ptr(buf)
+        self._coef = coef
+        self._panels = _Panels(_ptr(coef), coef.strides[0] // 8, m, dim, kernel._consts_at, cap, 0,
+                               *(base + 8 * o for o in offsets[:-1]), _ptr(pv))
+        self._at = ctypes.addressof(self._panels)
         self._lib = kernel._lib
-        self._keep = arrays
-        m, _, dim = dc.shape
-        self._args = (_ptr(dc), m, dim, _ptr(noise), ctypes.byref(kernel._consts), len(pa), _ptr(pseg),
-                      _ptr(pa), _ptr(pb), _ptr(plen), _ptr(phi), _ptr(plo), _ptr(pv))
+        self.n_panels = int(self._lib.tp_panels(self._at))
+        o = offsets[_PARTS.index("seglen"):]
+        self.segment_lengths = buf[o[0]:o[0] + m]
+        self.prefix = buf[o[1]:o[1] + m + 1], buf[o[2]:o[2] + m + 1]
 
     def locate(self, s, s_lo, atol: float, max_iter: int = 60):
         """Window-relative arc lengths ``s + s_lo`` → (local segment, t); see ``tp_locate``."""
         s = np.ascontiguousarray(s, dtype=float)
         s_lo = np.ascontiguousarray(s_lo, dtype=float)
-        seg = np.empty(len(s), dtype=np.int64)
-        t = np.empty(len(s))
-        self._lib.tp_locate(*self._args, len(s), _ptr(s), _ptr(s_lo), float(atol), max_iter,
-                            _ptr(seg), _ptr(t))
-        return seg, t
+        n = len(s)
+        out = np.empty(2 * n)
+        at = _ptr(out)
+        self._lib.tp_locate(self._at, n, _ptr(s), _ptr(s_lo), float(atol), max_iter, at, at + 8 * n)
+        return out[:n].view(np.int64), out[n:]
 
     def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float,
              max_iter: int = 60):
         """Samples at arc lengths j·step of the pieces meeting the window; see ``tp_step``: returns
-        (local segment, t, piece (index into the arguments), j)."""
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in (ps_hi, ps_lo, end_hi, end_lo, first_j)]
-        count = np.ascontiguousarray(count, dtype=np.int64)
-        cap = int(count.sum())
-        seg, piece = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64)
-        t, j = np.empty(cap), np.empty(cap)
-        n = self._lib.tp_step(*self._args, len(count), *map(_ptr, arrays), _ptr(count), float(step),
-                              float(atol), max_iter, _ptr(seg), _ptr(t), _ptr(piece), _ptr(j))
-        return seg[:n], t[:n], piece[:n], j[:n]
+        (local segment, t) per sample and the count of samples of each piece."""
+        pieces = np.concatenate([ps_hi, ps_lo, end_hi, end_lo, first_j, count]).astype(float, copy=False)
+        cap, k = int(count.sum()), len(count)
+        out = np.empty(2 * cap + k)
+        n = self._lib.tp_step(self._at, k, _ptr(pieces), float(step), float(atol), max_iter, cap, _ptr(out))
+        return out[:n].view(np.int64), out[cap:cap + n], out[2 * cap:].view(np.int64)
 
 
 def load(**constants) -> Kernel | None:

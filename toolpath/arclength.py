@@ -285,8 +285,8 @@ class ArcLength:
 
     def step_windows(self, step: float):
         """Samples at exact arc lengths j·step from the start of every piece (:meth:`Curve.pieces`), in
-        one streaming pass: yields ``(segment, t, piece, j)`` for all j·step < piece length, window by
-        window, in path order.
+        one streaming pass: yields ``(segment, t)`` for all j·step < piece length, window by window, in
+        order of piece and j.
 
         Each window is built once: its samples are located while it exists, and the segment lengths
         are kept as a by-product (so ``total`` and the piece lengths are known once the generator is
@@ -304,7 +304,7 @@ class ArcLength:
             w = self._build(int(start))
             stop = w.stop
             lengths[start:stop] = w.segment_lengths
-            lhi, llo = compensated_cumsum(w.segment_lengths)
+            lhi, llo = w.prefix
             hi, e = _two_diff(lhi[1:], -chi[start])
             chi[start + 1:stop + 1], clo[start + 1:stop + 1] = hi, e + llo[1:] + clo[start]
             # Pieces meeting this window, each with its start and end relative to the window start.
@@ -319,22 +319,23 @@ class ArcLength:
             cand = np.maximum(np.floor(reach / step) + 2 - next_j[k], 0).astype(np.intp)
             cand[s0 >= e0] = 0
             if cand.any():
-                sg, t, which, j = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
+                sg, t, placed = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
                 del w                        # its memory is free for what the caller does with the samples
                 if len(sg):
-                    next_j[k] += np.bincount(which, minlength=len(k))      # pieces come in order
-                    yield sg, t, k[which], j
+                    next_j[k] += placed
+                    yield sg, t
         self._lengths = lengths
         self._chi, self._clo = chi, clo
         self.step_counts = next_j.astype(np.intp)
 
     def _build(self, start: int) -> "_Window":
         stop = min(self.curve.n_segments, start + self._window)
-        dc = _derivative_coefficients(self.curve.coef(start, stop))                  # (3, k, d)
+        coef = self.curve.coef(start, stop)
+        if _KERNEL is not None:
+            return _CompiledWindow(coef, start, _KERNEL)
+        dc = _derivative_coefficients(coef)                                         # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
-        if _KERNEL is not None:                    # segment-major (k, 3, d): one segment's in 2 lines
-            return _CompiledWindow(np.ascontiguousarray(dc.transpose(1, 0, 2)), noise, start, _KERNEL)
         return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start)   # (3, d, k)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
@@ -411,6 +412,7 @@ class _Window:
         self._phi, self._plo = compensated_cumsum(self._plen)
         first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
         self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
+        self.prefix = compensated_cumsum(self.segment_lengths)
         self._vals, self._dc, self._noise = vals, dc, noise
         self._fT = None                                      # the inverse's tables: on first locate
 
@@ -458,7 +460,8 @@ class _Window:
         """Samples at exact arc lengths j·step from the starts of pieces meeting this window: piece k
         starts at ``ps_hi[k] + ps_lo[k]`` from the window start and leaves it at ``end_hi[k] +
         end_lo[k]``; its candidates are j = first_j[k] … first_j[k] + count[k] − 1, of which those
-        before it leaves are located. Returns (segment, t, k, j) per sample."""
+        before it leaves are located. Returns (segment, t) per sample, in order of piece and j, and the
+        count of samples of each piece."""
         total = int(count.sum())
         which = np.repeat(np.arange(len(count)), count)
         j = first_j[which] + (np.arange(total) - np.repeat(np.cumsum(count) - count, count))
@@ -467,7 +470,7 @@ class _Window:
         rl += pl + ps_lo[which]
         inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
         sg, t = self.locate(rs[inside], rl[inside], atol)
-        return sg, t, which[inside], j[inside]
+        return sg, t, np.bincount(which[inside], minlength=len(count))
 
     @property
     def n_panels(self) -> int:
@@ -600,18 +603,18 @@ class _Window:
 
 class _CompiledWindow:
     """:class:`_Window` computed by the compiled kernel: the same panels (split depth first instead of
-    level by level), tables and Newton steps, samples advanced 16 at a time."""
+    level by level), tables and Newton steps, samples advanced 16 at a time; the derivative coefficients,
+    noise levels and prefix sums are formed there too."""
 
-    def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int, kernel):
-        self.stop = offset + dc.shape[0]
-        self.segment_lengths, lseg, pa, pb, self._plen, pv = kernel.panels(dc, noise)
+    def __init__(self, coef: np.ndarray, offset: int, kernel):
+        self.stop = offset + coef.shape[1]
+        self._w = kernel.window(coef)
         self._offset = offset
-        phi, plo = compensated_cumsum(self._plen)
-        self._w = kernel.window(dc, noise, lseg, pa, pb, self._plen, phi, plo, pv)
+        self.segment_lengths, self.prefix = self._w.segment_lengths, self._w.prefix
 
     @property
     def n_panels(self) -> int:
-        return len(self._plen)
+        return self._w.n_panels
 
     def locate(self, s, s_lo, atol: float = np.inf):
         seg, t = self._w.locate(s, s_lo, atol)
@@ -619,9 +622,9 @@ class _CompiledWindow:
         return seg, t
 
     def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float):
-        seg, t, which, j = self._w.step(ps_hi, ps_lo, end_hi, end_lo, first_j, count, step, atol)
+        seg, t, placed = self._w.step(ps_hi, ps_lo, end_hi, end_lo, first_j, count, step, atol)
         seg += self._offset
-        return seg, t, which, j
+        return seg, t, placed
 
 
 # --- sampling -------------------------------------------------------------------------------------
@@ -675,7 +678,7 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     off = curve.piece_offsets
     # The samples' points, window by window (evaluated while the window is at hand: a Path keeps the
     # curve of one window only).
-    chunks = [curve.segment_eval(sg, t) for sg, t, _, _ in arc.step_windows(step)]
+    chunks = [curve.segment_eval(sg, t) for sg, t in arc.step_windows(step)]
     count = arc.step_counts                                  # multiples per piece (j = 0 .. count − 1)
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
