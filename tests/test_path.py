@@ -26,8 +26,13 @@ def test_windows_are_the_segments_of_the_whole_curve(closed):
     rng = np.random.default_rng(0)
     seg, t = rng.integers(0, whole.n_segments, 2000), rng.uniform(size=2000)
     for sg in (seg, np.sort(seg)):                                # any order, and along the path
-        for order in (0, 1, 2):
-            assert np.array_equal(path.segment_eval(sg, t, order), whole.segment_eval(sg, t, order))
+        for order in (0, 1, 2, 3):
+            ref = whole.segment_eval(sg, t, order)
+            assert np.array_equal(path.segment_eval(sg, t, order), ref)
+            for f in (path, whole):                               # written into a given buffer
+                buf = np.full((len(sg) + 2, 3), np.nan)
+                assert f.segment_eval(sg, t, order, out=buf[1:-1]) is not None
+                assert np.array_equal(buf[1:-1], ref) and np.isnan(buf[[0, -1]]).all()
     assert np.array_equal(path.coef(1030, 1100), whole.coef(1030, 1100))
 
 

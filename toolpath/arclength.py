@@ -676,9 +676,19 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
         raise ValueError(f"step must be a positive finite number, got {step}")
     arc = arc or ArcLength(curve)
     off = curve.piece_offsets
-    # The samples' points, window by window (evaluated while the window is at hand: a Path keeps the
-    # curve of one window only).
-    chunks = [curve.segment_eval(sg, t) for sg, t in arc.step_windows(step)]
+    m = curve.n_segments
+    # The samples' points, evaluated window by window into one buffer (while the window is at hand: a
+    # Path keeps the curve of one window only), sized from the samples per segment so far, with a row
+    # to spare for the endpoint: no chunks to join (fresh memory costs more here than the arithmetic).
+    pts, n = np.empty((0, curve.dim)), 0
+    for sg, t in arc.step_windows(step):
+        need = n + len(sg) + 1
+        if need > len(pts):
+            reached = int(sg[-1]) + 1
+            rows = need if reached == m else max(need, int(need * 1.02 * m / reached) + 16)
+            pts = _grown(pts, n, rows)
+        curve.segment_eval(sg, t, out=pts[n:n + len(sg)])
+        n += len(sg)
     count = arc.step_counts                                  # multiples per piece (j = 0 .. count − 1)
     last = np.maximum(count - 1, 0).astype(float)
     ph, pl = _two_product(last, step)
@@ -688,24 +698,27 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
     rem[on_end] += step
     # Samples come piece by piece with j = 0, 1, … (step_windows): piece k holds [first, first + count).
+    # A last multiple that is the piece's end itself is dropped (the next piece's start, or the
+    # endpoint, takes its place): the rows after it move up, run by run.
     first = np.cumsum(count) - count
-    drop = (first + count - 1)[on_end]                       # last multiples that are the endpoint itself
-    pts = np.empty((int(count.sum()) - len(drop) + 1, curve.dim))
-    n = start = 0
-    while chunks:                                           # move the chunks over, freeing as we go
-        X = chunks.pop(0)
-        stop = start + len(X)
-        here = drop[(drop >= start) & (drop < stop)] - start
-        if len(here):
-            X = np.delete(X, here, axis=0)
-        pts[n:n + len(X)] = X
-        n += len(X)
-        start = stop
+    drop = (first + count - 1)[on_end].tolist()
+    for k, (a, b) in enumerate(zip(drop, drop[1:] + [n])):
+        pts[a - k:b - k - 1] = pts[a + 1:b]
+    if n + 1 - len(drop) > len(pts):
+        pts = _grown(pts, n, n + 1)
+    pts = pts[:n + 1 - len(drop)]
     first -= np.cumsum(on_end) - on_end
     starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
     return pts, starts, rem
+
+
+def _grown(pts: np.ndarray, n: int, rows: int) -> np.ndarray:
+    """A buffer of ``rows`` rows holding the first ``n`` of ``pts``."""
+    out = np.empty((rows, pts.shape[1]))
+    out[:n] = pts[:n]
+    return out
 
 
 def sample_step(curve: Curve, step: float, arc: ArcLength | None = None) -> tuple[np.ndarray, float]:

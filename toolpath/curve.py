@@ -233,12 +233,13 @@ class Curve(Pieces):
         return self.points.shape[1]
 
     # --- evaluation ---------------------------------------------------------------------------
-    def segment_eval(self, seg, t, order: int = 0) -> np.ndarray:
+    def segment_eval(self, seg, t, order: int = 0, out: np.ndarray | None = None) -> np.ndarray:
         """Point (order 0) or derivative d^k/dt^k (order 1, 2, 3) of segment ``seg`` at local ``t``.
 
         ``seg`` (integers) and ``t`` broadcast against each other; the result has shape
         ``broadcast + (d,)``. Derivatives are with respect to the local parameter; divide by
-        ``spans[seg]**order`` for derivatives in the knot parameter ``s``.
+        ``spans[seg]**order`` for derivatives in the knot parameter ``s``. Given ``out`` (that shape),
+        the result is written there and ``out`` returned.
         """
         seg = np.asarray(seg, dtype=np.intp)
         t = np.asarray(t, dtype=float)
@@ -248,7 +249,7 @@ class Curve(Pieces):
         if order == 0:
             # Horner in place, one coefficient gathered at a time: two arrays of the size of the
             # result live at once, not six (fresh memory costs more here than the arithmetic).
-            out = C[3][seg] * t
+            out = np.multiply(C[3][seg], t, out=out)
             out += C[2][seg]
             out *= t
             out += C[1][seg]
@@ -257,12 +258,17 @@ class Curve(Pieces):
             return out
         c1, c2, c3 = (C[k][seg] for k in (1, 2, 3))
         if order == 1:
-            return (3 * c3 * t + 2 * c2) * t + c1
-        if order == 2:
-            return 6 * c3 * t + 2 * c2
-        if order == 3:
-            return np.broadcast_to(6 * c3, t.shape[:-1] + (self.dim,)).copy()
-        raise ValueError("order must be 0, 1, 2 or 3")
+            r = (3 * c3 * t + 2 * c2) * t + c1
+        elif order == 2:
+            r = 6 * c3 * t + 2 * c2
+        elif order == 3:
+            r = np.broadcast_to(6 * c3, t.shape[:-1] + (self.dim,)).copy()
+        else:
+            raise ValueError("order must be 0, 1, 2 or 3")
+        if out is None:
+            return r
+        out[...] = r
+        return out
 
     def coef(self, start: int, stop: int) -> np.ndarray:
         """Power-basis coefficients (4, stop − start, d) of segments ``start..stop−1``."""

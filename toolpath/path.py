@@ -125,14 +125,15 @@ class Path(Pieces):
             start = end
         return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
-    def segment_eval(self, seg, t, order: int = 0) -> np.ndarray:
+    def segment_eval(self, seg, t, order: int = 0, out: np.ndarray | None = None) -> np.ndarray:
         """:meth:`Curve.segment_eval` for segments anywhere on the path (grouped by window)."""
         seg = np.asarray(seg, dtype=np.intp)
         t = np.asarray(t, dtype=float)
         if self.n_windows == 1:
-            return self.curve().segment_eval(seg, t, order)
+            return self.curve().segment_eval(seg, t, order, out)
         seg, t = np.broadcast_arrays(seg, t)
-        out = np.empty(seg.shape + (self.dim,))
+        if out is None:
+            out = np.empty(seg.shape + (self.dim,))
         flat_seg, flat_t, flat_out = seg.ravel(), t.ravel(), out.reshape(-1, self.dim)
         w = flat_seg // self.window
         # In window order (samples along the path) every window's points are one slice: no sorting.
