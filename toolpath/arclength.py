@@ -680,7 +680,7 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     # The samples' points, evaluated window by window into one buffer (while the window is at hand: a
     # Path keeps the curve of one window only), sized from the samples per segment so far, with a row
     # to spare for the endpoint: no chunks to join (fresh memory costs more here than the arithmetic).
-    pts, n = np.empty((0, curve.dim)), 0
+    pts, n = np.empty((1, curve.dim)), 0
     for sg, t in arc.step_windows(step):
         need = n + len(sg) + 1
         if need > len(pts):
@@ -704,9 +704,7 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     drop = (first + count - 1)[on_end].tolist()
     for k, (a, b) in enumerate(zip(drop, drop[1:] + [n])):
         pts[a - k:b - k - 1] = pts[a + 1:b]
-    if n + 1 - len(drop) > len(pts):
-        pts = _grown(pts, n, n + 1)
-    pts = pts[:n + 1 - len(drop)]
+    pts = pts[:n + 1 - len(drop)]                            # (the buffer may hold a few rows more)
     first -= np.cumsum(on_end) - on_end
     starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
