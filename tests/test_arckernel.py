@@ -128,6 +128,27 @@ def test_fine_steps_through_turning_points(monkeypatch):
 
 
 @needs_kernel
+def test_window_buffers_are_reused_only_when_nothing_refers_to_them():
+    """A freed window's buffers go to the next window of the thread, but never while a view of them
+    (its segment lengths, say) is alive: what a caller kept keeps its values."""
+    c1, c2 = (np.asarray(Curve(random_walk(200, 3, 50.0, seed=s), 0.5).coef(0, 199)) for s in (1, 2))
+    w = KERNEL.window(c1)
+    kept, expected = w.segment_lengths, w.segment_lengths.copy()
+    first = id(w._buf)                           # (ids: a reference would itself block the reuse)
+    del w
+    w2 = KERNEL.window(c2)                       # the first buffers are still referred to: fresh ones
+    assert id(w2._buf) != first and np.array_equal(kept, expected)
+    del kept, w2
+    w3 = KERNEL.window(c1)                       # now the freed buffers are taken again
+    assert np.array_equal(w3.segment_lengths, expected)
+    reused = id(w3._buf)
+    del w3
+    w4 = KERNEL.window(c2[:, :50])               # a smaller window fits in them
+    assert id(w4._buf) == reused
+    assert id(KERNEL.window(c2)._buf) != reused  # (w4 still holds them)
+
+
+@needs_kernel
 def test_stale_library_falls_back_to_numpy(monkeypatch):
     """A library of another ABI (an editable install not rebuilt after a change of the C file) is refused
     with a warning, never called."""

@@ -9,6 +9,8 @@ numpy form.
 from __future__ import annotations
 
 import ctypes
+import sys
+import threading
 
 import numpy as np
 
@@ -98,6 +100,25 @@ class Kernel:
         lib.tp_step.restype = _I
         lib.tp_step.argtypes = [_P, _I, _P, _D, _D, _I, _I, _P]
         self._lib = lib
+        self._spare = threading.local()       # per thread: the work buffers of the last window freed
+
+    def buffers(self, n_buf: int, n_pv: int) -> tuple[np.ndarray, np.ndarray]:
+        """Work buffers of a window (at least n_buf and n_pv doubles): those of the last window freed on
+        this thread where they are large enough and nothing else refers to them (no view of them is
+        alive), else fresh ones. Fresh buffers of a 4096-segment window are megabytes that glibc may
+        map anew for every window, and the first touch of every page is a fault: at 10⁴ segments
+        that was 1,100 faults and 40% of the time of the lengths pass."""
+        spare = self._spare
+        pair = getattr(spare, "pair", None)
+        spare.pair = None
+        if pair is not None:
+            buf, pv = pair
+            del pair
+            # Referred to by buf/pv here and by getrefcount's argument only: no view is alive.
+            if (len(buf) >= n_buf and len(pv) >= n_pv and sys.getrefcount(buf) == 2
+                    and sys.getrefcount(pv) == 2):
+                return buf, pv
+        return np.empty(n_buf), np.empty(n_pv)
 
     def window(self, coef: np.ndarray) -> "_Window":
         """The adaptive panels of the segments with power basis ``coef`` (4, m, dim) (a view of a curve's:
@@ -124,7 +145,8 @@ class _Window:
         offsets = np.cumsum((0,) + lengths[:-1]).tolist()
         # The speeds at the nodes apart: one buffer of both made glibc map fresh pages for every
         # window (its size is at the adaptive mmap threshold), which cost more than the panels.
-        self._buf, self._pv = buf, pv = np.empty(offsets[-1]), np.empty(lengths[-1])
+        self._buf, self._pv = buf, pv = kernel.buffers(offsets[-1], lengths[-1])
+        self._kernel = kernel
         base = _ptr(buf)
         self._coef = coef
         self._panels = _Panels(_ptr(coef), coef.strides[0] // 8, m, dim, kernel._consts_at, cap, 0,
@@ -135,6 +157,14 @@ class _Window:
         o = offsets[_PARTS.index("seglen"):]
         self.segment_lengths = buf[o[0]:o[0] + m]
         self.prefix = buf[o[1]:o[1] + m + 1], buf[o[2]:o[2] + m + 1]
+
+    def __del__(self):
+        # The buffers go to the next window of this thread (Kernel.buffers checks that no view of them
+        # outlived this window).
+        spare = self._kernel._spare
+        old = getattr(spare, "pair", None)
+        if old is None or len(old[1]) <= len(self._pv):
+            spare.pair = self._buf, self._pv
 
     def locate(self, s, s_lo, atol: float, max_iter: int = 60):
         """Window-relative arc lengths ``s + s_lo`` → (local segment, t); see ``tp_locate``."""

@@ -304,9 +304,8 @@ class ArcLength:
             w = self._build(int(start))
             stop = w.stop
             lengths[start:stop] = w.segment_lengths
-            lhi, llo = w.prefix
-            hi, e = _two_diff(lhi[1:], -chi[start])
-            chi[start + 1:stop + 1], clo[start + 1:stop + 1] = hi, e + llo[1:] + clo[start]
+            hi, e = _two_diff(w.prefix[0][1:], -chi[start])
+            chi[start + 1:stop + 1], clo[start + 1:stop + 1] = hi, e + w.prefix[1][1:] + clo[start]
             # Pieces meeting this window, each with its start and end relative to the window start.
             k = np.arange(np.searchsorted(off, start, side="right") - 1,
                           np.searchsorted(off, stop, side="left"))
@@ -318,12 +317,15 @@ class ArcLength:
             reach = (end_hi + end_lo) - (ps_hi + ps_lo)
             cand = np.maximum(np.floor(reach / step) + 2 - next_j[k], 0).astype(np.intp)
             cand[s0 >= e0] = 0
+            sg = None
             if cand.any():
                 sg, t, placed = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
-                del w                        # its memory is free for what the caller does with the samples
-                if len(sg):
-                    next_j[k] += placed
-                    yield sg, t
+            # Its buffers go to the next window, and its memory is free for what the caller does with
+            # the samples (no view of it is kept: see arckernel.Kernel.buffers).
+            del w
+            if sg is not None and len(sg):
+                next_j[k] += placed
+                yield sg, t
         self._lengths = lengths
         self._chi, self._clo = chi, clo
         self.step_counts = next_j.astype(np.intp)
