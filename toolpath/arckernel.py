@@ -145,8 +145,8 @@ class _Window:
         offsets = np.cumsum((0,) + lengths[:-1]).tolist()
         # The speeds at the nodes apart: one buffer of both made glibc map fresh pages for every
         # window (its size is at the adaptive mmap threshold), which cost more than the panels.
-        self._buf, self._pv = buf, pv = kernel.buffers(offsets[-1], lengths[-1])
         self._kernel = kernel
+        self._buf, self._pv = buf, pv = kernel.buffers(offsets[-1], lengths[-1])
         base = _ptr(buf)
         self._coef = coef
         self._panels = _Panels(_ptr(coef), coef.strides[0] // 8, m, dim, kernel._consts_at, cap, 0,
@@ -161,6 +161,8 @@ class _Window:
     def __del__(self):
         # The buffers go to the next window of this thread (Kernel.buffers checks that no view of them
         # outlived this window).
+        if not hasattr(self, "_pv"):                 # __init__ failed before it had them
+            return
         spare = self._kernel._spare
         old = getattr(spare, "pair", None)
         if old is None or len(old[1]) <= len(self._pv):
