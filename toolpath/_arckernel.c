@@ -97,22 +97,55 @@ int64_t tp_abi(void)
 
 static const double EPS = 2.220446049250313e-16;
 
-/* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint. The
- * node loop is innermost, so it runs on vector registers (inlined, so that it is compiled for the
- * vector width of its caller's clone). */
+/* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint:
+ * component k of C' is e0 + x (e1 + x e2) at node x. The node loop is innermost, so it runs on vector
+ * registers (inlined, so that it is compiled for the vector width of its caller's clone); in 2D and 3D
+ * all components are formed in one pass, one store per node (sums in the same order as the general
+ * loop: the same results). */
+static inline __attribute__((always_inline)) void
+expand(const double *dc, int64_t dim, int64_t i, int64_t k, double c, double h, double *e)
+{
+    double d0 = dc[(3 * i) * dim + k], d1 = dc[(3 * i + 1) * dim + k], d2 = dc[(3 * i + 2) * dim + k];
+    double g = d2 * c;
+    e[0] = (g + d1) * c + d0;
+    e[1] = (d1 + 2.0 * g) * h;
+    e[2] = d2 * (h * h);
+}
+
 static inline __attribute__((always_inline)) void
 node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b, const double *restrict nodes,
             double *restrict v)
 {
-    double c = 0.5 * (a + b), h = 0.5 * (b - a);
+    double c = 0.5 * (a + b), h = 0.5 * (b - a), e[3], f[3], g[3];
+    if (dim == 2 || dim == 3) {
+        expand(dc, dim, i, 0, c, h, e);
+        expand(dc, dim, i, 1, c, h, f);
+        if (dim == 3)
+            expand(dc, dim, i, 2, c, h, g);
+    }
+    if (dim == 3) {
+        for (int n = 0; n < NN; n++) {
+            double x = nodes[n];
+            double D0 = e[0] + x * (e[1] + x * e[2]), D1 = f[0] + x * (f[1] + x * f[2]);
+            double D2 = g[0] + x * (g[1] + x * g[2]);
+            v[n] = sqrt((D0 * D0 + D1 * D1) + D2 * D2);
+        }
+        return;
+    }
+    if (dim == 2) {
+        for (int n = 0; n < NN; n++) {
+            double x = nodes[n];
+            double D0 = e[0] + x * (e[1] + x * e[2]), D1 = f[0] + x * (f[1] + x * f[2]);
+            v[n] = sqrt(D0 * D0 + D1 * D1);
+        }
+        return;
+    }
     for (int n = 0; n < NN; n++)
         v[n] = 0.0;
     for (int64_t k = 0; k < dim; k++) {
-        double d0 = dc[(3 * i) * dim + k], d1 = dc[(3 * i + 1) * dim + k], d2 = dc[(3 * i + 2) * dim + k];
-        double g = d2 * c;
-        double e2 = d2 * (h * h), e1 = (d1 + 2.0 * g) * h, e0 = (g + d1) * c + d0;
+        expand(dc, dim, i, k, c, h, e);
         for (int n = 0; n < NN; n++) {
-            double D = e0 + nodes[n] * (e1 + nodes[n] * e2);
+            double D = e[0] + nodes[n] * (e[1] + nodes[n] * e[2]);
             v[n] += D * D;
         }
     }
@@ -196,7 +229,7 @@ int64_t tp_panels(Panels *W)
     const Consts *K = W->K;
     int64_t m = W->m, dim = W->dim, qs = W->qstride, cap = W->cap, P = 0;
     double *dc = W->dc;
-    double v[NN], sa[STACK], sb[STACK];
+    double vloc[NN], sa[STACK], sb[STACK];
     int64_t sd[STACK];
     const double *c1 = W->coef + qs, *c2 = c1 + qs, *c3 = c2 + qs;
     for (int64_t i = 0; i < m; i++) {                 /* C' = c1 + 2 c2 t + 3 c3 t^2 (Eq. 2) */
@@ -221,6 +254,7 @@ int64_t tp_panels(Panels *W)
             top--;
             double a = sa[top], b = sb[top];
             int64_t depth = sd[top];
+            double *v = P < cap ? W->pv + P * NN : vloc;     /* the row of this panel if it is kept */
             node_speeds(dc, dim, i, a, b, K->nodes, v);
             double c[4];
             rowcomb4(v, K->panel_rows, 4, 0, c);
@@ -232,8 +266,6 @@ int64_t tp_panels(Panels *W)
                 double len = (0.5 * (b - a)) * c[3];
                 if (P < cap) {
                     W->pseg[P] = i; W->pa[P] = a; W->pb[P] = b; W->plen[P] = len;
-                    for (int n = 0; n < NN; n++)
-                        W->pv[P * NN + n] = v[n];
                 }
                 P++; count++;
                 L += len;
@@ -492,8 +524,13 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
         if (isfinite(xn))
             x[j] = clip(xn, -1.0, 1.0);
     }
-    /* Full steps; a step is final without re-check when curv * dx^2 <= tol (the residual it leaves). */
+    /* Full steps; a step is final without re-check when curv * dx^2 <= tol (the residual it leaves). The
+     * first one in lockstep (the speeds of all samples first: their chains overlap), the rest, rare (a
+     * few percent of the samples), one sample at a time. */
     clenshaw_block(F, NF, x, f, nb);
+    double v[BLK];
+    for (int j = 0; j < nb; j++)
+        v[j] = speed(dc, dim, W->pseg[p[j]], a[j] + half[j] * (x[j] + 1.0)) * half[j];
     for (int j = 0; j < nb; j++) {
         int64_t i = W->pseg[p[j]];
         double fj = f[j] - r[j], xj = x[j], curv = T[j][T_CURV];
@@ -510,7 +547,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
                     break;
             }
             if (fj < 0) lo = xj; else hi = xj;
-            double dx = fj / (speed(dc, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j]);
+            double dx = fj / (it > 0 ? speed(dc, dim, i, a[j] + half[j] * (xj + 1.0)) * half[j] : v[j]);
             double raw = xj - dx;
             /* Strictly inside the bracket, or a bisection: a step clipped onto an end (where r is not met,
              * see above) or onto a point already evaluated would go back and forth for ever. */
