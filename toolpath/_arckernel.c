@@ -153,29 +153,35 @@ node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double 
         v[n] = sqrt(v[n]);
 }
 
-/* out = v @ M for v (NN) and M (NN x ncol, ncol a multiple of 4 up to 12 per block): the columns of a
- * block are accumulated in registers (an accumulator array in memory would make every step a store). */
-static inline void rowcomb4(const double *restrict v, const double *restrict M, int ncol, int c0,
-                            double *restrict out)
-{
-    double a[8] = {0};                 /* two sets of accumulators, even and odd rows: twice the chains */
-    int n = 0;
-    for (; n + 1 < NN; n += 2) {
-        const double *r0 = M + n * ncol + c0, *r1 = r0 + ncol;
-#pragma GCC unroll 4
-        for (int k = 0; k < 4; k++) {
-            a[k] += v[n] * r0[k];
-            a[4 + k] += v[n + 1] * r1[k];
-        }
-    }
-    for (int k = 0; k < 4; k++)
-        out[c0 + k] = (a[k] + (n < NN ? v[n] * M[n * ncol + c0 + k] : 0.0)) + a[4 + k];
-}
-
 /* Four doubles as one value (GCC and clang vector extensions): a vector register of the clone's width,
  * or two SSE2 registers, without the compiler having to find the vectors (left to itself it unrolled
  * the rows and shuffled across them). */
 typedef double v4d __attribute__((vector_size(32)));
+
+/* out[0..4) = v @ M for v (NN) and M (NN x 4): one vector per row, four sets of accumulators (rows
+ * n mod 4), so that four chains of additions overlap. */
+static inline __attribute__((always_inline)) void rowcomb4(const double *restrict v, const double *restrict M,
+                                                           double *restrict out)
+{
+    v4d a0 = {0}, a1 = {0}, a2 = {0}, a3 = {0}, r0, r1, r2, r3;
+    int n = 0;
+    for (; n + 3 < NN; n += 4) {
+        memcpy(&r0, M + 4 * n, sizeof r0);
+        memcpy(&r1, M + 4 * n + 4, sizeof r1);
+        memcpy(&r2, M + 4 * n + 8, sizeof r2);
+        memcpy(&r3, M + 4 * n + 12, sizeof r3);
+        a0 += v[n] * r0;
+        a1 += v[n + 1] * r1;
+        a2 += v[n + 2] * r2;
+        a3 += v[n + 3] * r3;
+    }
+    for (; n < NN; n++) {
+        memcpy(&r0, M + 4 * n, sizeof r0);
+        a0 += v[n] * r0;
+    }
+    a0 = (a0 + a1) + (a2 + a3);
+    memcpy(out, &a0, sizeof a0);
+}
 
 /* out[0..16) = v @ M[:, c0:c0+16) for v (nrows) and M (nrows x ncol): 16 columns accumulated in four
  * vectors, row after row. */
@@ -257,7 +263,7 @@ int64_t tp_panels(Panels *W)
             double *v = P < cap ? W->pv + P * NN : vloc;     /* the row of this panel if it is kept */
             node_speeds(dc, dim, i, a, b, K->nodes, v);
             double c[4];
-            rowcomb4(v, K->panel_rows, 4, 0, c);
+            rowcomb4(v, K->panel_rows, c);
             double t1 = fabs(c[1]), t2 = fabs(c[2]);
             int ok = (t1 > t2 ? t1 : t2) <= K->tail * fabs(c[0]) + noise;
             ok |= (b - a) <= K->min_width;
