@@ -71,18 +71,22 @@ typedef struct {
     int64_t truncated;        /* terms of F in the first, cheap Newton step */
 } Consts;
 
-/* One window of segments and its panels: the inputs coef..cap, the rest written by tp_panels. The arrays
- * are parts of one buffer laid out by arckernel.py (Panels there), so that a call converts one pointer. */
+/* One window of segments and its panels: the inputs coef..cap and h0, l0, base, the rest written by
+ * tp_panels. The arrays are parts of one buffer laid out by arckernel.py (Panels there), so that a call
+ * converts one pointer. */
 typedef struct {
     const double *coef;       /* see the layouts above */
     int64_t qstride, m, dim;
     const Consts *K;
     int64_t cap;              /* room for this many panels */
     int64_t P;                /* the panel count (only the first cap are stored) */
+    double h0, l0;            /* where the prefix sums of the segment lengths start (the path's length
+                               * before the window, hi + lo) */
+    int64_t base;             /* the path's index of the window's first segment (added to the output) */
     double *dc;               /* m x 3 x dim */
     double *noise;            /* m: the rounding level of the speed, 64 eps (|d0| + |d1| + |d2|) */
     double *seglen;           /* m: segment lengths (the sums of their panels) */
-    double *shi, *slo;        /* m+1: their compensated prefix sums, hi + lo */
+    double *shi, *slo;        /* m+1: their compensated prefix sums from h0 + l0, hi + lo */
     int64_t *pseg;            /* cap: a panel's segment */
     double *pa, *pb, *plen;   /* cap: its interval of t and its length */
     double *phi, *plo;        /* cap+1: compensated prefix sums of the panel lengths */
@@ -92,7 +96,7 @@ typedef struct {
 /* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
 int64_t tp_abi(void)
 {
-    return 5;
+    return 6;
 }
 
 static const double EPS = 2.220446049250313e-16;
@@ -208,12 +212,12 @@ rowcomb16(const double *restrict v, int nrows, const double *restrict M, int nco
     memcpy(out + 12, &a3, sizeof a3);
 }
 
-/* Prefix sums of x[0..n) as hi + lo (hi[0] = lo[0] = 0): hi adds in order, lo adds the rounding error of
- * every addition (TwoSum, exact). The same sums as arclength.compensated_cumsum. */
-static void compensated_prefix(const double *x, int64_t n, double *hi, double *lo)
+/* Prefix sums of x[0..n) from h + l as hi + lo (hi[0] = h, lo[0] = l): hi adds in order, lo adds the
+ * rounding error of every addition (TwoSum, exact). The same sums as arclength.compensated_cumsum. */
+static void compensated_prefix(const double *x, int64_t n, double h, double l, double *hi, double *lo)
 {
-    double h = 0.0, l = 0.0;
-    hi[0] = lo[0] = 0.0;
+    hi[0] = h;
+    lo[0] = l;
     for (int64_t i = 0; i < n; i++) {
         double s = h + x[i], bp = s - h;
         l += (h - (s - bp)) + (x[i] - bp);
@@ -288,9 +292,9 @@ int64_t tp_panels(Panels *W)
         }
         W->seglen[i] = L;
     }
-    compensated_prefix(W->seglen, m, W->shi, W->slo);
+    compensated_prefix(W->seglen, m, W->h0, W->l0, W->shi, W->slo);
     if (P <= cap)
-        compensated_prefix(W->plen, P, W->phi, W->plo);
+        compensated_prefix(W->plen, P, 0.0, 0.0, W->phi, W->plo);
     W->P = P;
     return P;
 }
@@ -452,7 +456,7 @@ static int64_t find_panel(const double *phi, int64_t P, double s, int64_t hint)
 #define CACHE 64
 typedef struct {
     const double *dc, *noise;
-    int64_t m, dim;
+    int64_t m, dim, base;
     const Consts *K;
     int64_t P;
     const int64_t *pseg;
@@ -465,14 +469,14 @@ typedef struct {
 
 static void window_init(Window *W, const Panels *Pn, double atol, int64_t max_iter)
 {
-    W->dc = Pn->dc; W->m = Pn->m; W->dim = Pn->dim; W->noise = Pn->noise; W->K = Pn->K; W->P = Pn->P;
+    W->dc = Pn->dc; W->m = Pn->m; W->dim = Pn->dim; W->base = Pn->base; W->noise = Pn->noise; W->K = Pn->K; W->P = Pn->P;
     W->pseg = Pn->pseg; W->pa = Pn->pa; W->pb = Pn->pb; W->plen = Pn->plen; W->phi = Pn->phi;
     W->plo = Pn->plo; W->pv = Pn->pv; W->atol = atol; W->max_iter = max_iter; W->hint = 0; W->block = 0;
     for (int k = 0; k < CACHE; k++)
         W->slot_panel[k] = W->slot_block[k] = -1;
 }
 
-/* Up to nb samples s + s_lo (pairs, from the window start) -> (local segment, t); returns how many were
+/* Up to nb samples s + s_lo (pairs, from the window start) -> (segment, t); returns how many were
  * done (fewer when two panels of one block would share a cache slot). The residual of F(x) = r on the
  * panel is brought below tol = 1e-12 of the panel length (plus the rounding level of the speed) and,
  * when atol is finite, below atol + 8 eps * panel length. Newton steps leave the bracket [lo, hi] only
@@ -562,13 +566,13 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
             xj = inside ? xn : 0.5 * (lo + hi);
             final = (inside && xn == raw && dx * dx * curv <= tol[j]) || (hi - lo) <= 4 * EPS;
         }
-        out_seg[j] = i;
+        out_seg[j] = i + W->base;
         out_t[j] = a[j] + half[j] * (xj + 1.0);
     }
     return nb;
 }
 
-/* n arc lengths s + s_lo from the window start (panels of tp_panels) -> (local segment, t). */
+/* n arc lengths s + s_lo from the window start (panels of tp_panels) -> (segment of the path, t). */
 void tp_locate(const Panels *Pn, int64_t n, const double *s, const double *s_lo, double atol,
                int64_t max_iter, int64_t *out_seg, double *out_t)
 {
@@ -590,34 +594,53 @@ static inline void two_product(double a, double b, double *p, double *e)
     *e = ((ah * bh - *p) + ah * bl + al * bh) + al * bl;
 }
 
-/* The samples at exact arc lengths j*step from the start of each of the pieces meeting this window
- * (panels of tp_panels). pieces holds 6 rows of npieces: piece k starts at ps_hi[k] + ps_lo[k] from the
- * window start and leaves it at end_hi[k] + end_lo[k]; its samples j = first_j[k], first_j[k] + 1, ...
- * (at most count[k], in total at most cap) are those before it leaves. out holds 2 rows of cap, per
- * sample the local segment (int64) and t, then per piece the count of its samples (int64, npieces).
- * Returns the sample count. */
-int64_t tp_step(const Panels *Pn, int64_t npieces, const double *pieces, double step, double atol,
-                int64_t max_iter, int64_t cap, double *out)
+/* j*step + (h + l) as a pair *s + *e: the exact product (two_product), TwoSum with h, then the low parts. */
+static inline void multiple(double j, double step, double h, double l, double *s, double *e)
 {
-    const double *ps_hi = pieces, *ps_lo = pieces + npieces, *end_hi = pieces + 2 * npieces;
-    const double *end_lo = pieces + 3 * npieces, *first_j = pieces + 4 * npieces, *count = pieces + 5 * npieces;
-    int64_t *out_seg = (int64_t *)out, *placed = (int64_t *)(out + 2 * cap);
-    double *out_t = out + cap;
+    double ph, pl;
+    two_product(j, step, &ph, &pl);
+    double rs = ph + h, bb = rs - ph;
+    *s = rs;
+    *e = ((ph - (rs - bb)) + (h - bb)) + (pl + l);
+}
+
+/* x - (h + l) as a pair d + e (TwoSum of x and -h, then the low parts). */
+static inline void diff2(double xh, double xl, double h, double l, double *d, double *e)
+{
+    double s = xh - h, bb = xh - s;
+    *d = s;
+    *e = ((xh - (s + bb)) + (bb - h)) + (xl - l);
+}
+
+/* The samples at exact arc lengths j*step from the start of each of the pieces meeting this window
+ * (panels of tp_panels), to the end of the piece or of the window. Piece k covers the window's segments
+ * [bounds[k], bounds[k+1]) and starts at the prefix sum shi + slo of bounds[k], except piece 0, which
+ * may have begun in an earlier window: it starts at start_hi + start_lo (both on the prefix sums' scale,
+ * from h0 + l0 backwards). Its samples are j = next_j[k], next_j[k] + 1, ... while j*step is before its
+ * end in this window; next_j[k] is advanced past them, and rem[k] is set to the distance from the last
+ * multiple placed so far (j = next_j[k] - 1, or 0) to that end. Writes (segment of the path, t) per
+ * sample and returns their count, or -1 (nothing usable) if that would exceed cap. */
+int64_t tp_step(const Panels *Pn, int64_t npieces, const int64_t *bounds, double start_hi, double start_lo,
+                double step, double atol, int64_t max_iter, int64_t cap, double *next_j, double *rem,
+                int64_t *out_seg, double *out_t)
+{
     Window W;
     window_init(&W, Pn, atol, max_iter);
     double s[BLK], s_lo[BLK];
     int64_t n = 0;
     int nb = 0;
     for (int64_t k = 0; k < npieces; k++) {
-        int64_t c = 0;
-        for (int64_t ck = (int64_t)count[k]; c < ck && n + nb < cap; c++) {
-            double jj = first_j[k] + (double)c, ph, pl;
-            two_product(jj, step, &ph, &pl);
-            double rs = ph + ps_hi[k];                  /* TwoSum(ph, ps_hi) */
-            double bb = rs - ph;
-            double rl = ((ph - (rs - bb)) + (ps_hi[k] - bb)) + (pl + ps_lo[k]);
-            if (!((rs - end_hi[k]) + (rl - end_lo[k]) < 0.0))
+        double ps_hi, ps_lo, end_hi, end_lo, rs, rl;    /* relative to the window start */
+        int64_t b0 = bounds[k], b1 = bounds[k + 1];
+        diff2(k ? Pn->shi[b0] : start_hi, k ? Pn->slo[b0] : start_lo, Pn->h0, Pn->l0, &ps_hi, &ps_lo);
+        diff2(Pn->shi[b1], Pn->slo[b1], Pn->h0, Pn->l0, &end_hi, &end_lo);
+        double jj = next_j[k];
+        for (;; jj += 1.0) {
+            multiple(jj, step, ps_hi, ps_lo, &rs, &rl);
+            if (!((rs - end_hi) + (rl - end_lo) < 0.0))
                 break;
+            if (n + nb >= cap)
+                return -1;
             s[nb] = rs; s_lo[nb] = rl;
             if (++nb == BLK) {
                 int done = 0;
@@ -628,7 +651,10 @@ int64_t tp_step(const Panels *Pn, int64_t npieces, const double *pieces, double 
                 nb = 0;
             }
         }
-        placed[k] = c;
+        next_j[k] = jj;
+        /* The last multiple: its position again, and the distance to the end (pairs, then rounded). */
+        multiple(jj > 0.0 ? jj - 1.0 : 0.0, step, ps_hi, ps_lo, &rs, &rl);
+        rem[k] = (end_hi - rs) + (end_lo - rl);
     }
     for (int done = 0; done < nb;)
         done += locate_block(&W, s + done, s_lo + done, nb - done, out_seg + n + done, out_t + n + done);

@@ -36,11 +36,11 @@ def _part_lengths(m: int, dim: int, cap: int) -> tuple[int, ...]:
 
 
 class _Panels(ctypes.Structure):
-    _fields_ = [("coef", _P), ("qstride", _I), ("m", _I), ("dim", _I), ("K", _P), ("cap", _I), ("P", _I)] \
-        + [(name, _P) for name in _PARTS]
+    _fields_ = [("coef", _P), ("qstride", _I), ("m", _I), ("dim", _I), ("K", _P), ("cap", _I), ("P", _I),
+                ("h0", _D), ("l0", _D), ("base", _I)] + [(name, _P) for name in _PARTS]
 
 
-ABI = 5                               # tp_abi() of the C file this module calls
+ABI = 6                               # tp_abi() of the C file this module calls
 NODES = 41                            # NN in the C file
 TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
 FOLDED = 32                           # TU in the C file: columns of the folded table maps
@@ -98,7 +98,7 @@ class Kernel:
         lib.tp_locate.restype = None
         lib.tp_locate.argtypes = [_P, _I, _P, _P, _D, _I, _P, _P]
         lib.tp_step.restype = _I
-        lib.tp_step.argtypes = [_P, _I, _P, _D, _D, _I, _I, _P]
+        lib.tp_step.argtypes = [_P, _I, _P, _D, _D, _D, _D, _I, _I, _P, _P, _P, _P]
         self._lib = lib
         self._spare = threading.local()       # per thread: the work buffers of the last window freed
 
@@ -120,15 +120,17 @@ class Kernel:
                 return buf, pv
         return np.empty(n_buf), np.empty(n_pv)
 
-    def window(self, coef: np.ndarray) -> "_Window":
+    def window(self, coef: np.ndarray, h0: float = 0.0, l0: float = 0.0, base: int = 0) -> "_Window":
         """The adaptive panels of the segments with power basis ``coef`` (4, m, dim) (a view of a curve's:
-        each coefficient's (m, dim) block C-contiguous), for :meth:`_Window.locate` and :meth:`_Window.step`."""
+        each coefficient's (m, dim) block C-contiguous), for :meth:`_Window.locate` and :meth:`_Window.step`:
+        the prefix sums of their lengths start at ``h0 + l0``, and ``base`` is the index of the first
+        segment in the path (the segments the window returns are the path's)."""
         _, m, dim = coef.shape
         if coef.dtype != float or coef.strides[1:] != (8 * dim, 8) or coef.strides[0] % 8:
             coef = np.ascontiguousarray(coef, dtype=float)
         cap = 2 * m + 16                      # typically 1.1–1.6 panels per segment; else once more
         while True:
-            w = _Window(self, coef, cap)
+            w = _Window(self, coef, cap, h0, l0, base)
             if w.n_panels <= cap:
                 return w
             cap = w.n_panels
@@ -136,10 +138,10 @@ class Kernel:
 
 class _Window:
     """One window's segments and panels, in one buffer laid out as `Panels` of the C file (kept alive
-    here with the coefficients): ``segment_lengths`` (m,), ``prefix`` (their compensated prefix sums, a
-    pair of (m+1,)), ``n_panels``."""
+    here with the coefficients): ``segment_lengths`` (m,), ``prefix`` (their compensated prefix sums from
+    h0 + l0, a pair of (m+1,)), ``n_panels``."""
 
-    def __init__(self, kernel, coef, cap):
+    def __init__(self, kernel, coef, cap, h0, l0, base):
         _, m, dim = coef.shape
         lengths = _part_lengths(m, dim, cap)
         offsets = np.cumsum((0,) + lengths[:-1]).tolist()
@@ -147,10 +149,10 @@ class _Window:
         # window (its size is at the adaptive mmap threshold), which cost more than the panels.
         self._kernel = kernel
         self._buf, self._pv = buf, pv = kernel.buffers(offsets[-1], lengths[-1])
-        base = _ptr(buf)
+        at = _ptr(buf)
         self._coef = coef
-        self._panels = _Panels(_ptr(coef), coef.strides[0] // 8, m, dim, kernel._consts_at, cap, 0,
-                               *(base + 8 * o for o in offsets[:-1]), _ptr(pv))
+        self._panels = _Panels(_ptr(coef), coef.strides[0] // 8, m, dim, kernel._consts_at, cap, 0, h0, l0,
+                               base, *(at + 8 * o for o in offsets[:-1]), _ptr(pv))
         self._at = ctypes.addressof(self._panels)
         self._lib = kernel._lib
         self.n_panels = int(self._lib.tp_panels(self._at))
@@ -169,7 +171,7 @@ class _Window:
             spare.pair = self._buf, self._pv
 
     def locate(self, s, s_lo, atol: float, max_iter: int = 60):
-        """Window-relative arc lengths ``s + s_lo`` → (local segment, t); see ``tp_locate``."""
+        """Window-relative arc lengths ``s + s_lo`` → (segment of the path, t); see ``tp_locate``."""
         s = np.ascontiguousarray(s, dtype=float)
         s_lo = np.ascontiguousarray(s_lo, dtype=float)
         n = len(s)
@@ -178,15 +180,23 @@ class _Window:
         self._lib.tp_locate(self._at, n, _ptr(s), _ptr(s_lo), float(atol), max_iter, at, at + 8 * n)
         return out[:n].view(np.int64), out[n:]
 
-    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float,
+    def step(self, bounds, start_hi: float, start_lo: float, next_j, step: float, atol: float,
              max_iter: int = 60):
-        """Samples at arc lengths j·step of the pieces meeting the window; see ``tp_step``: returns
-        (local segment, t) per sample and the count of samples of each piece."""
-        pieces = np.concatenate([ps_hi, ps_lo, end_hi, end_lo, first_j, count]).astype(float, copy=False)
-        cap, k = int(count.sum()), len(count)
+        """Samples at arc lengths j·step of the pieces meeting the window (see ``tp_step``: ``bounds`` the
+        pieces' first segments in the window and the end, int64; ``next_j`` float, advanced in place):
+        returns (segment of the path, t) per sample and, per piece, the distance from its last multiple
+        to its end in the window."""
+        k = len(bounds) - 1
+        # A piece holds at most (its part of the window) / step + 1 samples: the cap cannot be reached.
+        span = (self.prefix[0][-1] - self.prefix[0][0]) + (self.prefix[1][-1] - self.prefix[1][0])
+        cap = int(span / step) + 2 * k + 2
         out = np.empty(2 * cap + k)
-        n = self._lib.tp_step(self._at, k, _ptr(pieces), float(step), float(atol), max_iter, cap, _ptr(out))
-        return out[:n].view(np.int64), out[cap:cap + n], out[2 * cap:].view(np.int64)
+        at = _ptr(out)
+        n = self._lib.tp_step(self._at, k, _ptr(bounds), start_hi, start_lo, float(step), float(atol), max_iter,
+                              cap, _ptr(next_j), at + 16 * cap, at, at + 8 * cap)
+        if n < 0:
+            raise RuntimeError("arc-length kernel: more samples in a window than its length allows")
+        return out[:n].view(np.int64), out[cap:cap + n], out[2 * cap:]
 
 
 def load(**constants) -> Kernel | None:

@@ -42,20 +42,23 @@ _CHUNK = 1 << 15                               # samples per vectorized block (k
 
 
 # --- exact-ish arithmetic helpers ------------------------------------------------------------------
-def compensated_cumsum(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Prefix sums ``S_k = x₀ + … + x_{k−1}`` (k = 0..n) as a pair ``hi + lo``.
+def compensated_cumsum(x: np.ndarray, h0: float = 0.0, l0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Prefix sums ``S_k = h0 + l0 + x₀ + … + x_{k−1}`` (k = 0..n) as a pair ``hi + lo``.
 
     ``np.cumsum`` adds sequentially, so ``hi[k] = fl(hi[k−1] + x[k−1])`` and the rounding error of each
     addition is recovered exactly by Knuth's TwoSum; their running sum ``lo`` restores the lost digits.
     """
     x = np.asarray(x, dtype=float)
-    hi = np.zeros(len(x) + 1)
-    np.cumsum(x, out=hi[1:])
+    hi = np.empty(len(x) + 1)
+    hi[0] = h0
+    hi[1:] = x
+    np.cumsum(hi, out=hi)
     prev, s = hi[:-1], hi[1:]
     bp = s - prev
-    err = (prev - (s - bp)) + (x - bp)         # TwoSum(prev, x) error, exact
-    lo = np.zeros(len(x) + 1)
-    np.cumsum(err, out=lo[1:])
+    lo = np.empty(len(x) + 1)
+    lo[0] = l0
+    lo[1:] = (prev - (s - bp)) + (x - bp)      # TwoSum(prev, x) error, exact
+    np.cumsum(lo, out=lo)
     return hi, lo
 
 
@@ -242,22 +245,29 @@ class ArcLength:
         self._single = None
         self._lengths = None
 
-    def _set_lengths(self, lengths: np.ndarray) -> None:
-        self._lengths = lengths
-        self._chi, self._clo = compensated_cumsum(lengths)
+    def _windows(self):
+        """Every window in order, yielded while it exists as ``(start, window, chi, clo)`` with the
+        compensated prefix sums ``chi + clo`` of the path's segment lengths filled up to its end; at the
+        end, the lengths and prefix sums are kept. (A caller drops its window before it asks for the
+        next one, so that the freed buffers are taken again: see arckernel.Kernel.buffers.)"""
+        m = self.curve.n_segments
+        lengths, chi, clo = np.empty(m), np.zeros(m + 1), np.zeros(m + 1)
+        for start in self._starts.tolist():
+            w = self._build(start, chi[start], clo[start])
+            lengths[start:w.stop] = w.segment_lengths
+            chi[start:w.stop + 1], clo[start:w.stop + 1] = w.prefix
+            yield start, w, chi, clo
+            del w
+        self._lengths, self._chi, self._clo = lengths, chi, clo
 
     def _ensure_lengths(self) -> None:
         """First pass: the length of every segment, window by window (kept: one window only)."""
         if self._lengths is not None:
             return
-        m = self.curve.n_segments
-        lengths = np.empty(m)
-        for start in self._starts:
-            w = self._build(int(start))
-            lengths[start:w.stop] = w.segment_lengths
-            if start == 0 and w.stop == m:
+        for _, w, _, _ in self._windows():
+            if len(self._starts) == 1:
                 self._single = w                    # one window: keep it, nothing to rebuild
-        self._set_lengths(lengths)
+            del w
 
     @property
     def segment_lengths(self) -> np.ndarray:
@@ -290,55 +300,37 @@ class ArcLength:
 
         Each window is built once: its samples are located while it exists, and the segment lengths
         are kept as a by-product (so ``total`` and the piece lengths are known once the generator is
-        exhausted, and ``step_counts``, the multiples placed per piece). Positions are formed as
-        unevaluated pairs relative to the window (the piece's start offset from the compensated prefix
-        sums plus the exact product j·step), so no rounding of a long sum enters.
+        exhausted, and per piece ``step_counts``, the multiples placed, and ``step_rems``, the distance
+        from the last one to the piece's end). Positions are formed as unevaluated pairs relative to the
+        window (the piece's start offset from the compensated prefix sums plus the exact product
+        j·step), so no rounding of a long sum enters.
         """
-        curve = self.curve
-        m = curve.n_segments
-        off = curve.piece_offsets
-        lengths = np.empty(m)
-        chi, clo = np.zeros(m + 1), np.zeros(m + 1)          # compensated prefix sums, filled per window
+        off = self.curve.piece_offsets
         next_j = np.zeros(len(off) - 1)                       # per piece: the next multiple to place
-        for start in self._starts:
-            w = self._build(int(start))
+        rems = np.zeros(len(off) - 1)
+        for start, w, chi, clo in self._windows():
             stop = w.stop
-            lengths[start:stop] = w.segment_lengths
-            hi, e = _two_diff(w.prefix[0][1:], -chi[start])
-            chi[start + 1:stop + 1], clo[start + 1:stop + 1] = hi, e + w.prefix[1][1:] + clo[start]
-            # Pieces meeting this window, each with its start and end relative to the window start.
-            k = np.arange(np.searchsorted(off, start, side="right") - 1,
-                          np.searchsorted(off, stop, side="left"))
-            s0, e0 = np.maximum(off[k], start), np.minimum(off[k + 1], stop)
-            ps_hi, ps_lo = _two_diff(chi[off[k]], chi[start])        # piece start − window start
-            ps_lo += clo[off[k]] - clo[start]
-            end_hi, end_lo = _two_diff(chi[e0], chi[start])          # where the piece leaves the window
-            end_lo += clo[e0] - clo[start]
-            reach = (end_hi + end_lo) - (ps_hi + ps_lo)
-            cand = np.maximum(np.floor(reach / step) + 2 - next_j[k], 0).astype(np.intp)
-            cand[s0 >= e0] = 0
-            sg = None
-            if cand.any():
-                sg, t, placed = w.step(ps_hi, ps_lo, end_hi, end_lo, next_j[k], cand, step, 1e-10 * step)
-            # Its buffers go to the next window, and its memory is free for what the caller does with
-            # the samples (no view of it is kept: see arckernel.Kernel.buffers).
+            # Pieces a .. b−1 meet the window: their bounds in it (piece a may have begun before).
+            a = int(off.searchsorted(start, side="right")) - 1
+            b = int(off.searchsorted(stop, side="left"))
+            bounds = np.clip(off[a:b + 1], start, stop) - start
+            sg, t, rems[a:b] = w.step(bounds, chi[off[a]], clo[off[a]], next_j[a:b], step, 1e-10 * step)
             del w
-            if sg is not None and len(sg):
-                next_j[k] += placed
+            if len(sg):
                 yield sg, t
-        self._lengths = lengths
-        self._chi, self._clo = chi, clo
         self.step_counts = next_j.astype(np.intp)
+        self.step_rems = rems
 
-    def _build(self, start: int) -> "_Window":
+    def _build(self, start: int, h0: float = 0.0, l0: float = 0.0) -> "_Window":
+        """The window of segments from ``start``; the prefix sums of its lengths start at ``h0 + l0``."""
         stop = min(self.curve.n_segments, start + self._window)
         coef = self.curve.coef(start, stop)
         if _KERNEL is not None:
-            return _CompiledWindow(coef, start, _KERNEL)
+            return _CompiledWindow(coef, start, _KERNEL, h0, l0)
         dc = _derivative_coefficients(coef)                                         # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
         noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
-        return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start)   # (3, d, k)
+        return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start, h0, l0)  # (3, d, k)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:
         """Arc lengths ``s`` (clipped to [0, total]) → (segment index, local t).
@@ -396,7 +388,7 @@ def _two_diff(a: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
 class _Window:
     """Panels of a run of segments: their lengths, and the inverse for samples that fall in them."""
 
-    def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int):
+    def __init__(self, dc: np.ndarray, noise: np.ndarray, offset: int, h0: float = 0.0, l0: float = 0.0):
         m = dc.shape[2]                                      # dc: (3, dim, m), coordinate-major
         self.stop = offset + m
         keep = []
@@ -414,7 +406,7 @@ class _Window:
         self._phi, self._plo = compensated_cumsum(self._plen)
         first = np.searchsorted(self._lseg, np.arange(m + 1))  # first panel of every segment (and end)
         self.segment_lengths = np.add.reduceat(self._plen, first[:-1]) if m else np.zeros(0)
-        self.prefix = compensated_cumsum(self.segment_lengths)
+        self.prefix = compensated_cumsum(self.segment_lengths, h0, l0)
         self._vals, self._dc, self._noise = vals, dc, noise
         self._fT = None                                      # the inverse's tables: on first locate
 
@@ -458,21 +450,33 @@ class _Window:
         self._pcurv *= half * half
         self._vals = None
 
-    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float):
-        """Samples at exact arc lengths j·step from the starts of pieces meeting this window: piece k
-        starts at ``ps_hi[k] + ps_lo[k]`` from the window start and leaves it at ``end_hi[k] +
-        end_lo[k]``; its candidates are j = first_j[k] … first_j[k] + count[k] − 1, of which those
-        before it leaves are located. Returns (segment, t) per sample, in order of piece and j, and the
-        count of samples of each piece."""
-        total = int(count.sum())
-        which = np.repeat(np.arange(len(count)), count)
-        j = first_j[which] + (np.arange(total) - np.repeat(np.cumsum(count) - count, count))
+    def step(self, bounds, start_hi: float, start_lo: float, next_j, step: float, atol: float):
+        """Samples at exact arc lengths j·step from the starts of the pieces meeting this window: piece
+        k covers its segments ``bounds[k]`` to ``bounds[k + 1]`` (local) and starts at the prefix sum of
+        ``bounds[k]``, except piece 0, which starts at ``start_hi + start_lo`` (it may have begun in an
+        earlier window). Its samples are j = next_j[k], next_j[k] + 1, … while j·step is before its end
+        in the window; ``next_j`` is advanced past them (in place). Returns (segment, t) per sample, in
+        order of piece and j, and per piece the distance from its last multiple so far to that end."""
+        (hi, lo), k = self.prefix, len(bounds) - 1
+        sh, sl = hi[bounds], lo[bounds]
+        sh[0], sl[0] = start_hi, start_lo
+        rh, rl = _two_diff(sh, hi[0])                           # starts and ends from the window start
+        rl += sl - lo[0]
+        ps_hi, ps_lo, end_hi, end_lo = rh[:-1], rl[:-1], rh[1:], rl[1:]
+        reach = (end_hi + end_lo) - (ps_hi + ps_lo)
+        count = np.maximum(np.floor(reach / step) + 2 - next_j, 0).astype(np.intp)
+        which = np.repeat(np.arange(k), count)
+        j = next_j[which] + (np.arange(len(which)) - np.repeat(np.cumsum(count) - count, count))
         ph, pl = _two_product(j, step)
         rs, rl = _two_diff(ph, -ps_hi[which])
         rl += pl + ps_lo[which]
         inside = (rs - end_hi[which]) + (rl - end_lo[which]) < 0.0
         sg, t = self.locate(rs[inside], rl[inside], atol)
-        return sg, t, np.bincount(which[inside], minlength=len(count))
+        next_j += np.bincount(which[inside], minlength=k)
+        ph, pl = _two_product(np.maximum(next_j - 1, 0), step)     # the last multiple: where it is
+        rs, e = _two_diff(ph, -ps_hi)
+        e += pl + ps_lo
+        return sg, t, (end_hi - rs) + (end_lo - e)
 
     @property
     def n_panels(self) -> int:
@@ -608,10 +612,9 @@ class _CompiledWindow:
     level by level), tables and Newton steps, samples advanced 16 at a time; the derivative coefficients,
     noise levels and prefix sums are formed there too."""
 
-    def __init__(self, coef: np.ndarray, offset: int, kernel):
+    def __init__(self, coef: np.ndarray, offset: int, kernel, h0: float = 0.0, l0: float = 0.0):
         self.stop = offset + coef.shape[1]
-        self._w = kernel.window(coef)
-        self._offset = offset
+        self._w = kernel.window(coef, h0, l0, offset)
         self.segment_lengths, self.prefix = self._w.segment_lengths, self._w.prefix
 
     @property
@@ -619,14 +622,10 @@ class _CompiledWindow:
         return self._w.n_panels
 
     def locate(self, s, s_lo, atol: float = np.inf):
-        seg, t = self._w.locate(s, s_lo, atol)
-        seg += self._offset
-        return seg, t
+        return self._w.locate(s, s_lo, atol)
 
-    def step(self, ps_hi, ps_lo, end_hi, end_lo, first_j, count, step: float, atol: float):
-        seg, t, placed = self._w.step(ps_hi, ps_lo, end_hi, end_lo, first_j, count, step, atol)
-        seg += self._offset
-        return seg, t, placed
+    def step(self, bounds, start_hi: float, start_lo: float, next_j, step: float, atol: float):
+        return self._w.step(bounds, start_hi, start_lo, next_j, step, atol)
 
 
 # --- sampling -------------------------------------------------------------------------------------
@@ -691,24 +690,21 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
             pts = _grown(pts, n, rows)
         curve.segment_eval(sg, t, out=pts[n:n + len(sg)])
         n += len(sg)
-    count = arc.step_counts                                  # multiples per piece (j = 0 .. count − 1)
-    last = np.maximum(count - 1, 0).astype(float)
-    ph, pl = _two_product(last, step)
-    len_hi, len_lo = _two_diff(arc._chi[off[1:]], arc._chi[off[:-1]])
-    len_lo += arc._clo[off[1:]] - arc._clo[off[:-1]]
-    rem = (len_hi - ph) + (len_lo - pl)
-    on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (len_hi + len_lo))) & (last > 0)
-    rem[on_end] += step
+    count, rem = arc.step_counts, arc.step_rems          # per piece: multiples placed, distance to the end
+    last = np.maximum(count - 1, 0)
+    on_end = (rem <= np.maximum(1e-12 * step, 8 * _EPS * (last * step + rem))) & (last > 0)
+    rem = rem + step * on_end
     # Samples come piece by piece with j = 0, 1, … (step_windows): piece k holds [first, first + count).
     # A last multiple that is the piece's end itself is dropped (the next piece's start, or the
     # endpoint, takes its place): the rows after it move up, run by run.
-    first = np.cumsum(count) - count
-    drop = (first + count - 1)[on_end].tolist()
-    for k, (a, b) in enumerate(zip(drop, drop[1:] + [n])):
-        pts[a - k:b - k - 1] = pts[a + 1:b]
+    starts = count.cumsum() - count
+    drop = []
+    if on_end.any():
+        drop = (starts + last)[on_end].tolist()
+        for k, (a, b) in enumerate(zip(drop, drop[1:] + [n])):
+            pts[a - k:b - k - 1] = pts[a + 1:b]
+        starts -= on_end.cumsum() - on_end
     pts = pts[:n + 1 - len(drop)]                            # (the buffer may hold a few rows more)
-    first -= np.cumsum(on_end) - on_end
-    starts = first
     pts[starts] = curve.points[off[:-1]]                     # corners and the start exactly
     pts[-1] = _endpoint(curve)
     return pts, starts, rem
