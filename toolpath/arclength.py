@@ -313,7 +313,8 @@ class ArcLength:
             # Pieces a .. b−1 meet the window: their bounds in it (piece a may have begun before).
             a = int(off.searchsorted(start, side="right")) - 1
             b = int(off.searchsorted(stop, side="left"))
-            bounds = np.clip(off[a:b + 1], start, stop) - start
+            bounds = off[a:b + 1] - start
+            bounds[0], bounds[-1] = 0, stop - start
             sg, t, rems[a:b] = w.step(bounds, chi[off[a]], clo[off[a]], next_j[a:b], step, 1e-10 * step)
             del w
             if len(sg):
