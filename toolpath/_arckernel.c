@@ -120,27 +120,17 @@ static inline __attribute__((always_inline)) void
 node_speeds(const double *restrict dc, int64_t dim, int64_t i, double a, double b, const double *restrict nodes,
             double *restrict v)
 {
-    double c = 0.5 * (a + b), h = 0.5 * (b - a), e[3], f[3], g[3];
-    if (dim == 2 || dim == 3) {
+    double c = 0.5 * (a + b), h = 0.5 * (b - a), e[3], f[3], g[3] = {0.0, 0.0, 0.0};
+    if (dim == 2 || dim == 3) {  /* in 2D the third component stays 0: adding 0 changes nothing */
         expand(dc, dim, i, 0, c, h, e);
         expand(dc, dim, i, 1, c, h, f);
         if (dim == 3)
             expand(dc, dim, i, 2, c, h, g);
-    }
-    if (dim == 3) {
         for (int n = 0; n < NN; n++) {
             double x = nodes[n];
             double D0 = e[0] + x * (e[1] + x * e[2]), D1 = f[0] + x * (f[1] + x * f[2]);
             double D2 = g[0] + x * (g[1] + x * g[2]);
             v[n] = sqrt((D0 * D0 + D1 * D1) + D2 * D2);
-        }
-        return;
-    }
-    if (dim == 2) {
-        for (int n = 0; n < NN; n++) {
-            double x = nodes[n];
-            double D0 = e[0] + x * (e[1] + x * e[2]), D1 = f[0] + x * (f[1] + x * f[2]);
-            v[n] = sqrt(D0 * D0 + D1 * D1);
         }
         return;
     }
@@ -469,7 +459,8 @@ typedef struct {
 
 static void window_init(Window *W, const Panels *Pn, double atol, int64_t max_iter)
 {
-    W->dc = Pn->dc; W->m = Pn->m; W->dim = Pn->dim; W->base = Pn->base; W->noise = Pn->noise; W->K = Pn->K; W->P = Pn->P;
+    W->dc = Pn->dc; W->m = Pn->m; W->dim = Pn->dim; W->base = Pn->base; W->noise = Pn->noise; W->K = Pn->K;
+    W->P = Pn->P;
     W->pseg = Pn->pseg; W->pa = Pn->pa; W->pb = Pn->pb; W->plen = Pn->plen; W->phi = Pn->phi;
     W->plo = Pn->plo; W->pv = Pn->pv; W->atol = atol; W->max_iter = max_iter; W->hint = 0; W->block = 0;
     for (int k = 0; k < CACHE; k++)

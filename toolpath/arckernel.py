@@ -192,8 +192,8 @@ class _Window:
         cap = int(span / step) + 2 * k + 2
         out = np.empty(2 * cap + k)
         at = _ptr(out)
-        n = self._lib.tp_step(self._at, k, _ptr(bounds), start_hi, start_lo, float(step), float(atol), max_iter,
-                              cap, _ptr(next_j), at + 16 * cap, at, at + 8 * cap)
+        n = self._lib.tp_step(self._at, k, _ptr(bounds), start_hi, start_lo, float(step), float(atol),
+                              max_iter, cap, _ptr(next_j), at + 16 * cap, at, at + 8 * cap)
         if n < 0:
             raise RuntimeError("arc-length kernel: more samples in a window than its length allows")
         return out[:n].view(np.int64), out[cap:cap + n], out[2 * cap:]
