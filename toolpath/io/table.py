@@ -4,17 +4,22 @@ OMPL's ``PathGeometric::printAsMatrix`` prints one state per row, whitespace sep
 blank line; SE(3) states have 7 values (position, then quaternion), so by default the first 3 columns are
 the position. The same reader serves both: the delimiter is found from the first data line.
 
-Good input takes the fast path (``numpy.loadtxt``, in C); anything it rejects is re-read line by line
-to say exactly which line and column are wrong and why.
+The input comes as blocks of whole lines (``toolpath.io.TextStream``: one pass, a pipe works like a
+file). Each block takes the fast path (``numpy.loadtxt``, in C); a block it rejects is searched line by
+line to say exactly which line and column are wrong and why. The first row is a header only when none of
+its fields is a number; a row mixing numbers and words there is refused (it is not clear which it is).
 """
 
 from __future__ import annotations
 
+import io
 import re
+import warnings
 
 import numpy as np
 
 from toolpath.errors import InputError, UsageError
+from toolpath.io import count_lines
 from toolpath.waypoints import Waypoints
 
 _DELIMITERS = ((";", "semicolon"), (",", "comma"), ("\t", "tab"))
@@ -24,12 +29,16 @@ def _delimiter_name(delimiter: str | None) -> str:
     return dict(_DELIMITERS).get(delimiter, "whitespace")
 
 
+# What numpy's parser reads as a number (Python's float() also takes "1_0" and non-ASCII digits).
+_NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|infinity|nan)", re.I)
+
+
 def _is_number(field: str) -> bool:
-    try:
-        float(field)
-        return True
-    except ValueError:
-        return False
+    return _NUMBER.fullmatch(field.strip()) is not None
+
+
+def _show(field: str) -> str:
+    return repr(field if len(field) <= 40 else field[:40] + "…")
 
 
 def _split(line: str, delimiter: str | None) -> list[str]:
@@ -37,11 +46,16 @@ def _split(line: str, delimiter: str | None) -> list[str]:
     return [f.strip() for f in body.split(delimiter)] if delimiter else body.split()
 
 
-def _data_lines(text: str):
+# A line that is blank or a comment (what numpy skips, and also blanks and comments after white space).
+_GAP_LINE = re.compile(r"[^\S\n]*(?:#.*)?")
+# In "\n" + block: the start of each blank or comment line.
+_GAP_START = re.compile(r"\n[^\S\n]*(?=[#\n]|\Z)")
+
+
+def _data_lines(text: str, first: int = 1):
     """(line number, line) for every line that is neither blank nor a comment."""
-    for number, line in enumerate(text.split("\n"), start=1):
-        stripped = line.strip()
-        if stripped and not stripped.startswith("#"):
+    for number, line in enumerate(text.split("\n"), start=first):
+        if not _GAP_LINE.fullmatch(line):
             yield number, line
 
 
@@ -93,8 +107,7 @@ def _locate_problem(rows, delimiter, width, usecols, labels, source):
             if i >= len(fields):
                 raise InputError(f"missing column {i + 1}", source, number)
             if not _is_number(fields[i]):
-                shown = fields[i] if len(fields[i]) <= 40 else fields[i][:40] + "…"
-                what = "empty field" if not fields[i] else f"non-numeric field {shown!r}"
+                what = "empty field" if not fields[i] else f"non-numeric field {_show(fields[i])}"
                 raise InputError(f"{what} in column {i + 1} ({labels[k]})", source, number, i + 1)
 
 
@@ -108,7 +121,14 @@ def _layout(text: str, source: str, columns, time_column):
     delimiter = next((d for d, _ in _DELIMITERS if d in first.split("#", 1)[0]), None)
     fields = _split(first, delimiter)
     names, data_no, data_line = None, first_no, first
-    if not all(_is_number(f) for f in fields if f):
+    numeric = [_is_number(f) for f in fields]
+    words = [k for k, f in enumerate(fields) if f and not numeric[k]]
+    if words and any(numeric):
+        # "0,1O": a header would lose a waypoint, a data row has a typo; which one is not ours to guess.
+        k = words[0]
+        raise InputError(f"the first row mixes numbers and words: field {k + 1} {_show(fields[k])} is "
+                         "not a number (a header row has no numbers)", source, first_no, k + 1)
+    if words:
         names = fields
         try:
             data_no, data_line = next(rows)
@@ -127,72 +147,135 @@ def _layout(text: str, source: str, columns, time_column):
     return skip, delimiter, first_row, usecols, labels, t_index
 
 
-_INTERIOR_GAP = re.compile(r"\n[ \t]*(?:#|\n)")
+def _first_bad_line(lines: list[str], kwargs) -> int:
+    """Index of the first line numpy cannot read: the shortest failing prefix, found by bisection."""
+    lo, hi = 0, len(lines)          # the prefix of lo lines reads; that of hi lines fails
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        try:
+            _load(lines[:mid], kwargs)
+            lo = mid
+        except ValueError:
+            hi = mid
+    return hi - 1
 
 
-def read_table(text: str, source: str, columns: str | None = None,
-               time_column: str | None = None, path: str | None = None) -> Waypoints:
+def _load(lines, kwargs) -> np.ndarray:
+    with warnings.catch_warnings():          # "input contained no data": a block of comments is fine
+        warnings.simplefilter("ignore")
+        return np.loadtxt(lines, comments="#", ndmin=2, dtype=float, **kwargs)
+
+
+def _blank_gaps(block: str):
+    """The block with blank and comment lines emptied (numpy skips "" and "#…" but not "  #…" with a
+    delimiter), and the 0-based index of each such line in the block."""
+    text = "\n" + block
+    first = _GAP_START.search(text)
+    if first is None:
+        return block, None
+    gaps, bad, count, pos = [], False, 0, 0
+    for m in _GAP_START.finditer(text, first.start()):
+        if m.end() == len(text) == m.start() + 1:    # the "line" after the block's final newline
+            break
+        count += text.count("\n", pos, m.start())
+        pos = m.start()
+        gaps.append(count)
+        bad |= m.end() > m.start() + 1
+    if bad:
+        lines = block.split("\n")
+        for k in gaps:
+            lines[k] = ""
+        block = "\n".join(lines)
+    return block, gaps
+
+
+def read_table(text, source: str, columns: str | None = None,
+               time_column: str | None = None) -> Waypoints:
     """Parse a CSV or whitespace matrix into :class:`Waypoints`.
 
-    ``text`` is the whole input, or, when ``path`` names the file, at least its head: the body is then
-    streamed from the file by numpy, so that huge inputs never exist as Python strings.
+    ``text`` is the whole input, or an iterator of blocks of whole lines (``TextStream.blocks``), read
+    once: a huge input never exists whole as a Python string, and a pipe loses nothing.
     """
-    text = text.lstrip("\ufeff")
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    if "\x00" in text:
-        raise InputError("binary data (NUL byte) where text was expected", source,
-                         text[: text.index("\x00")].count("\n") + 1)
-    skip, delimiter, first_row, usecols, labels, t_index = _layout(text, source, columns, time_column)
+    if isinstance(text, str):
+        text = text.lstrip("\ufeff")
+        if "\r" in text:
+            text = text.replace("\r\n", "\n").replace("\r", "\n")
+        if "\x00" in text:
+            raise InputError("binary data (NUL byte) where text was expected", source,
+                             text[: text.index("\x00")].count("\n") + 1)
+        blocks = iter([text])
+    else:
+        blocks = iter(text)
+    # The head: blocks enough to hold the header and the first data row (one block, but for comments).
+    head = ""
+    for block in blocks:
+        head += block
+        if sum(1 for _ in zip(range(2), _data_lines(head))) == 2:
+            break
+    skip, delimiter, first_row, usecols, labels, t_index = _layout(head, source, columns, time_column)
     all_numeric = all(_is_number(f) for f in first_row)
     width = len(first_row)
     wanted = usecols + ([t_index] if t_index is not None else [])
-    body = None if path else text.split("\n")[skip:]
-    try:
-        data = np.loadtxt(path if path else body, delimiter=delimiter, comments="#",
-                          skiprows=skip if path else 0, usecols=None if all_numeric else wanted,
-                          ndmin=2, dtype=float, encoding="utf-8-sig")
-    except (ValueError, UnicodeDecodeError) as exc:
-        if path:
-            from toolpath.io import read_text
-            text = read_text(path).replace("\r\n", "\n").replace("\r", "\n")
-        rows = [(n, line) for n, line in _data_lines(text) if n > skip]
-        _locate_problem(rows, delimiter, width if all_numeric else -1, wanted, labels + ["time"], source)
-        raise InputError(f"could not read the table: {exc}", source) from None
-    if all_numeric and wanted != list(range(data.shape[1])):
-        data = data[:, wanted]
-    lines = _row_lines(text if not path else None, path, skip, len(data))
+    kwargs = dict(delimiter=delimiter, usecols=None if all_numeric else wanted)
+    parts, line_parts = [], []
+    cut = 0
+    for _ in range(skip):                     # the lines before the data (the header and above)
+        cut = head.index("\n", cut) + 1
+    first_line = skip
+    for block in _chain(head[cut:], blocks):
+        ends = count_lines(block)
+        n_lines = ends + (not block.endswith("\n"))
+        body, gaps = block, None
+        try:
+            data = _load(io.StringIO(body), kwargs)
+        except ValueError:
+            data = None
+        if data is None or len(data) != n_lines:
+            # Blank or comment lines in the block: where they are (for the rows' line numbers), and
+            # emptied where numpy would not skip them ("  # note" with a delimiter).
+            body, gaps = _blank_gaps(block)
+            if data is None or body is not block:
+                try:
+                    data = _load(io.StringIO(body), kwargs)
+                except ValueError:
+                    lines = body.split("\n")
+                    bad = _first_bad_line(lines, kwargs)
+                    _refuse(lines, bad, first_line, delimiter, width if all_numeric else -1, wanted,
+                            labels + ["time"], source)
+        if not len(data):
+            first_line += ends
+            continue
+        if all_numeric and data.shape[1] != width:       # the block is consistent, but not with the first
+            lines = body.split("\n")
+            bad = next(k for k, line in enumerate(lines) if not _GAP_LINE.fullmatch(line))
+            _refuse(lines, bad, first_line, delimiter, width, wanted, labels + ["time"], source)
+        if all_numeric and wanted != list(range(data.shape[1])):
+            data = data[:, wanted]
+        numbers = np.arange(first_line + 1, first_line + 1 + n_lines, dtype=np.int64)
+        if gaps:
+            numbers = np.delete(numbers, gaps)
+        if len(numbers) != len(data):          # numpy skipped a line that is not blank nor a comment
+            raise InputError("cannot tell which lines hold the rows (unusual blank characters?)",
+                             source, first_line + 1)
+        parts.append(data)
+        line_parts.append(numbers)
+        first_line += ends
+    if not parts:
+        raise InputError("no data rows", source)
+    data = np.concatenate(parts) if len(parts) != 1 else parts[0]
+    lines = np.concatenate(line_parts) if len(line_parts) != 1 else line_parts[0]
     times = data[:, -1].copy() if t_index is not None else None
     return Waypoints(np.ascontiguousarray(data[:, : len(usecols)]), lines, source, times, tuple(labels))
 
 
-_GAP_BYTES = re.compile(rb"\n[ \t\r]*(?:#|\n)")
+def _refuse(lines, bad, first_line, delimiter, width, wanted, labels, source):
+    """Raise the InputError explaining block line ``bad`` (0-based), which numpy could not read."""
+    row = [(first_line + 1 + bad, lines[bad])]
+    _locate_problem(row, delimiter, width, wanted, labels, source)
+    raise InputError("cannot read this row as numbers", source, row[0][0])
 
 
-def _file_has_gaps(path: str, skip: int) -> bool:
-    """Whether the body of the file has a blank or comment line before its last data line."""
-    with open(path, "rb") as fh:
-        for _ in range(skip):
-            fh.readline()
-        carry, pending = b"\n", False
-        while chunk := fh.read(1 << 24):
-            if pending and chunk.strip():
-                return True
-            buf = carry + chunk
-            m = _GAP_BYTES.search(buf)
-            if m and buf[m.end():].strip():
-                return True
-            pending = pending or m is not None
-            carry = buf[-256:]
-    return False
-
-
-def _row_lines(text, path, skip, count) -> np.ndarray:
-    """Input line of every data row; cheap when the body has no interior blank or comment lines."""
-    if path is not None:
-        if not _file_has_gaps(path, skip):
-            return np.arange(skip + 1, skip + 1 + count, dtype=np.int64)
-        with open(path, "r", encoding="utf-8-sig", newline=None) as fh:
-            text = fh.read()
-    rows = [n for n, _ in _data_lines(text) if n > skip]
-    return np.array(rows[:count], dtype=np.int64)
+def _chain(first: str, rest):
+    if first:
+        yield first
+    yield from rest
