@@ -30,7 +30,7 @@ INPUT_FORMATS = ("csv", "matrix", "json", "gcode")
 MAX_TABLE_LINE = 1 << 20
 #: Longest JSON input (bytes, decoded): a JSON document is parsed whole, as Python objects of about ten
 #: times its size; larger paths belong in CSV, which is streamed.
-MAX_JSON_BYTES = 64 << 20
+MAX_JSON_BYTES = 32 << 20
 
 _GCODE_HINT = re.compile(r"^\s*(?:N\d+\s*)?[Gg]0*[0-3](?!\d)", re.M)
 _CHUNK = 1 << 20

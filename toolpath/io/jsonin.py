@@ -2,13 +2,20 @@
 
 A point is a list of 2–3 numbers or an object with ``x``, ``y`` (and ``z``; a time key with
 ``--time-column``). The line of every point is found by a token scan, so that errors and reports can name it.
+
+Hostile documents are refused with the line where it is known: numbers beyond the range of a double
+(``1e400``, an integer of 5,000 digits: Python would refuse to convert it, or make it infinite), NaN and
+Infinity, and nesting too deep for Python's parser (about 1,000 levels; the line named is where it passes
+:data:`MAX_DEPTH`).
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
+import warnings
 
 import numpy as np
 
@@ -16,6 +23,50 @@ from toolpath.errors import InputError, UsageError
 from toolpath.waypoints import Waypoints
 
 _TOKENS = re.compile(r'"(?:\\.|[^"\\])*"|[\[\]{}]|\n')
+#: Deepest nesting read: waypoints need 3 levels ({"waypoints": [[x, y]]}); Python's parser recurses.
+MAX_DEPTH = 64
+
+
+def _depth_line(text: str, limit: int) -> int | None:
+    """Line where the nesting first passes ``limit`` levels (strings skipped), or None."""
+    depth, line = 0, 1
+    for m in _TOKENS.finditer(text):
+        tok = m.group()
+        if tok == "\n":
+            line += 1
+        elif tok in "[{":
+            depth += 1
+            if depth > limit:
+                return line
+        elif tok in "]}":
+            depth -= 1
+    return None
+
+
+def _fast_lists(items: list) -> np.ndarray | None:
+    """The points when every one is a list of 2–3 finite numbers, all of one length (numpy converts
+    them in C); None otherwise, and the point-by-point loop says what is wrong where."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            arr = np.array(items, dtype=float)
+    except (ValueError, TypeError, OverflowError):
+        return None
+    if arr.ndim != 2 or not 2 <= arr.shape[1] <= 3 or not np.isfinite(arr).all():
+        return None
+    # numpy also converts true, null and "1.5": only numbers (all floats, see parse_int) pass.
+    return arr if set(map(type, itertools.chain.from_iterable(items))) == {float} else None
+
+
+def _describe(value) -> str:
+    """A JSON value in a message, short and without recursion (a list may be nested 900 deep)."""
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, str):
+        return json.dumps(value if len(value) <= 30 else value[:30] + "…")
+    return json.dumps(value)
 
 
 def _element_lines(text: str, key: str | None) -> list[int]:
@@ -44,9 +95,11 @@ def _element_lines(text: str, key: str | None) -> list[int]:
 
 def _number(value, source, line, what):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{what} is {json.dumps(value)[:40]}, not a number", source, line)
+        raise InputError(f"{what} is {_describe(value)}, not a number", source, line)
+    if math.isnan(value):
+        raise InputError(f"{what} is NaN, not a finite number", source, line)
     if not math.isfinite(value):
-        raise InputError(f"{what} is {value}, not a finite number", source, line)
+        raise InputError(f"{what} is infinite (Infinity, or a number beyond ±1.8e308)", source, line)
     return float(value)
 
 
@@ -56,11 +109,14 @@ def read_json(text: str, source: str, columns: str | None = None,
     if not text.strip():
         raise InputError("empty input", source)
     try:
-        doc = json.loads(text)
+        # Integers as floats (float() in C, no Python call): a coordinate needs no exactness, int()
+        # refuses 4,300 digits or more, and beyond ±1.8e308 both kinds become inf, refused below.
+        doc = json.loads(text, parse_int=float)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg}", source, exc.lineno, exc.colno) from None
     except RecursionError:
-        raise InputError("invalid JSON: nested too deeply", source) from None
+        raise InputError(f"nested too deeply (deeper than {MAX_DEPTH} levels here)", source,
+                         _depth_line(text, MAX_DEPTH)) from None
     key = None
     if isinstance(doc, dict):
         key = next((k for k in ("waypoints", "points") if k in doc), None)
@@ -73,9 +129,15 @@ def read_json(text: str, source: str, columns: str | None = None,
         raise InputError("the waypoints must be a JSON list", source, 1)
     if not items:
         raise InputError("empty list of waypoints", source, 1)
-    lines = _element_lines(text, key)
+    # One line (as json.dumps writes): every point is on line 1, no need to scan for them.
+    lines = [1] * len(items) if "\n" not in text.rstrip() else _element_lines(text, key)
     if len(lines) != len(items):          # elements that are not containers: no positions known
         lines = [0] * len(items)
+    if columns is None and time_column is None:
+        fast = _fast_lists(items)
+        if fast is not None:
+            return Waypoints(fast, np.array(lines, dtype=np.int64), source, None,
+                             ("x", "y", "z")[: fast.shape[1]])
     names = [c.strip() for c in columns.split(",")] if columns else None
     rows, times = [], []
     for k, item in enumerate(items):
@@ -108,7 +170,7 @@ def read_json(text: str, source: str, columns: str | None = None,
             if time_column:
                 raise UsageError("--time-column with JSON needs points as objects with a time key")
         else:
-            raise InputError(f"a point must be a list or an object, not {json.dumps(item)[:40]}",
+            raise InputError(f"a point must be a list or an object, not {_describe(item)}",
                              source, line)
         if len(rows[-1]) != len(rows[0]):
             raise InputError(f"point has {len(rows[-1])} coordinates where the first has {len(rows[0])}",
