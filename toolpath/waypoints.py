@@ -15,6 +15,13 @@ from toolpath.errors import InputError
 
 #: Default merge tolerance, relative to the diagonal of the waypoints' bounding box.
 DEFAULT_MERGE_TOL = 1e-9
+#: Largest coordinate read. The curve's own bound (MAX_COORDINATE) keeps squared lengths finite, but the
+#: certificate and the arc lengths multiply up to four lengths (|a|²·|b|² in the panel and corner
+#: tests): at 1e75 those overflow into RuntimeWarnings and NaN, at 1e60 they stay below 1e250.
+MAX_INPUT_COORDINATE = 1e60
+#: Smallest extent (bounding-box diagonal) of a path read: below it squared lengths underflow to 0
+#: (1e-200 merged every point away), the mirror of the bound above.
+MIN_INPUT_EXTENT = 1e-60
 
 
 @dataclass
@@ -53,15 +60,16 @@ def check_values(wp: Waypoints) -> None:
     """Refuse NaN, infinity and magnitudes whose squares would overflow, naming the line."""
     if not len(wp.points):
         return
+    limit = min(MAX_COORDINATE, MAX_INPUT_COORDINATE)
     lo, hi = float(wp.points.min()), float(wp.points.max())     # NaN propagates into both
-    if -MAX_COORDINATE <= lo and hi <= MAX_COORDINATE:          # the usual case: two reductions
+    if -limit <= lo and hi <= limit:                            # the usual case: two reductions
         return
-    bad = ~np.isfinite(wp.points) | (np.abs(np.nan_to_num(wp.points)) > MAX_COORDINATE)
+    bad = ~np.isfinite(wp.points) | (np.abs(np.nan_to_num(wp.points)) > limit)
     if bad.any():
         row, col = map(int, np.argwhere(bad)[0])
         value = wp.points[row, col]
         what = ("NaN" if np.isnan(value) else "infinite value" if np.isinf(value)
-                else f"value {value:g} beyond the supported magnitude {MAX_COORDINATE:g}")
+                else f"value {value:g} beyond the supported magnitude {limit:g}")
         name = wp.columns[col] if col < len(wp.columns) else f"coordinate {col + 1}"
         raise InputError(f"{what} in {name}", wp.source, wp.line_of(row))
 
@@ -91,7 +99,12 @@ def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: 
     if len(P) == 0:
         raise InputError("no waypoints", wp.source)
     top, bottom = P.max(axis=0), P.min(axis=0)
-    diag = float(edge_lengths((top - bottom)[None])[0])
+    span = top - bottom
+    scale = float(np.abs(span).max())
+    diag = scale * float(edge_lengths((span / scale)[None])[0]) if scale > 0 else 0.0   # no underflow
+    if 0 < diag < MIN_INPUT_EXTENT:
+        raise InputError(f"the waypoints span only {diag:.3g}, too small to compute with (the least "
+                         f"extent read is {MIN_INPUT_EXTENT:g}); scale them up", wp.source)
     # Edges at the level of the coordinates' rounding noise are duplicates whatever the path's size.
     noise = 64 * np.finfo(float).eps * float(max(np.abs(top).max(), np.abs(bottom).max()))
     tol = max(rel_tol * diag, noise)
