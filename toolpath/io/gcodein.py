@@ -31,6 +31,7 @@ from toolpath.waypoints import Waypoints
 
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _COMMENT = re.compile(r"\([^)]*\)")
+_O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")
 # Modal G words that change nothing the reader follows.
 _HARMLESS_G = {4, 17, 40, 49, 54, 55, 56, 57, 58, 59, 61, 61.1, 64, 80, 93, 94, 95, 97, 98, 99, 43}
 _REFUSED_G = {5: "G5 cubic splines", 5.1: "G5.1 quadratic splines", 5.2: "G5.2 NURBS blocks",
@@ -176,6 +177,9 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
         text_line = _clean(raw, source, lineno)
         if not text_line or text_line == "%":
             continue
+        if _O_WORD.match(text_line):
+            raise InputError("O-word subroutines and control flow are not read; expand the program "
+                             "first", source, lineno)
         words = _words(text_line, source, lineno)
         seen: dict[str, float] = {}
         gs: list[float] = []
