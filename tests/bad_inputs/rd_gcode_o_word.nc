@@ -1,0 +1,8 @@
+G21 G90 G17
+o100 sub
+G1 X5 Y5
+o100 endsub
+G0 X0 Y0
+G1 Z-1 F100
+G1 X10 Y0
+M2
