@@ -98,11 +98,14 @@ class TextStream:
         With ``max_line``, a line longer than that many characters is refused as soon as it is seen,
         so that one endless line is never held whole.
         """
+        if max_line is not None:
+            self._check_lines(self._pending, max_line)        # the head, read before this was called
         while True:
             while not self._eof and (len(self._pending) < _CHUNK or "\n" not in self._pending):
+                old = len(self._pending)
                 self._fill()
-                if max_line is not None:
-                    self._check_lines(self._pending, max_line)
+                if max_line is not None:                       # from the line the new text extends
+                    self._check_lines(self._pending, max_line, self._pending.rfind("\n", 0, old) + 1)
             if self._eof:
                 block, self._pending = self._pending, ""
             else:
@@ -113,23 +116,23 @@ class TextStream:
             yield block
             self.line += count_lines(block)
 
-    def _check_lines(self, text: str, max_line: int) -> None:
-        """Refuse a line longer than ``max_line``: any such line covers a whole aligned window of half
-        that width without a ``\\n``, so a few ``find`` calls per block screen it, exactly."""
+    def _check_lines(self, text: str, max_line: int, start: int = 0) -> None:
+        """Refuse a line longer than ``max_line`` that starts at or after ``start``: any such line covers
+        a whole window of half that width without a ``\\n``, so a few ``find`` calls per block screen
+        it, exactly."""
         half = max(1, max_line // 2)
-        for a in range(0, len(text), half):
+        for a in range(start, len(text), half):
             if text.find("\n", a, a + half) >= 0:
                 continue
-            start = text.rfind("\n", 0, a) + 1
+            begin = text.rfind("\n", 0, a) + 1
             end = text.find("\n", a)
             if end < 0:
                 end = len(text)
-                if end - start <= max_line:
+                if end - begin <= max_line:
                     return                        # the last line, unfinished or not: not too long yet
-            if end - start > max_line:
-                line = self.line + text.count("\n", 0, start) + 1
-                raise InputError(f"line longer than {max_line:,} characters (is this a table of "
-                                 "waypoints?)", self.source, line)
+            if end - begin > max_line:
+                line = self.line + text.count("\n", 0, begin) + 1
+                raise InputError(f"line longer than {max_line:,} characters", self.source, line)
 
     def read_all(self, max_chars: int | None = None, what: str = "input") -> str:
         """The rest of the input as one string (refused as soon as it passes ``max_chars``)."""
