@@ -133,6 +133,20 @@ def test_small_table_through_substitution_is_not_empty(tmp_path):
     assert data["points"].tolist() == [[0, 0], [1, 0], [1, 1]]
 
 
+@pytest.mark.parametrize("name, text, reader", [
+    ("prog.nc", "G21 G90\nG0 X0 Y0\nG1 X10 Y0 F100\nG3 X10 Y10 I0 J5\nG1 X0 Y10\nM2\n", read_gcode),
+    ("pts.json", '{"waypoints": [[0, 0],\n [1, 2], [3, 1]]}', read_json),
+])
+def test_gcode_and_json_through_a_substitution(tmp_path, name, text, reader):
+    """No extension on /dev/fd/N: the format comes from the content, read from the one stream."""
+    src = tmp_path / name
+    src.write_text(text)
+    proc, data = read_in_subprocess(f"<(cat '{src}')", tmp_path, shell_prefix="")
+    assert proc.returncode == 0, proc.stderr
+    wp = reader(text, name)
+    assert np.array_equal(data["points"], wp.points) and np.array_equal(data["lines"], wp.lines)
+
+
 def test_crlf_split_across_blocks(tmp_path):
     text = hostile_table(90_000, seed=5, crlf=True)
     src = tmp_path / "crlf.csv"
