@@ -398,6 +398,8 @@ REFUSED = [
     ("G1 X11 I1", "the word I with no G-code", True),
     ("G1 X11 P3", "the word P with no G-code", True),
     ("G1 X11 L2", "the word L with no G-code", True),
+    ("G1 X11 H1", "the word H with no G-code", True),
+    ("G1 X11 D1", "the word D with no G-code", True),
     ("G1 X11 (" + "c" * 250 + ")", "longer than 252", True),
     ("G3 X-10 Y0 I-10 J0\nI-10", "without end point words", False),              # rs274: a full circle
     ("M98 P100", "M98", True),

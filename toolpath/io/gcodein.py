@@ -40,7 +40,7 @@ _REFUSED_G = {5: "G5 cubic splines", 5.1: "G5.1 quadratic splines", 5.2: "G5.2 N
               18: "G18 (XZ plane)", 19: "G19 (YZ plane)", 2.5: "G2.5", 33: "G33 (threading)",
               38.2: "G38.2 (probing)", 81: "a canned cycle", 82: "a canned cycle", 83: "a canned cycle",
               73: "a canned cycle", 76: "a canned cycle", 7: "G7 (lathe diameter mode)"}
-_IGNORED_LETTERS = set("FSTNMHD")
+_IGNORED_LETTERS = set("FSTNM")
 #: Longest line LinuxCNC's interpreter reads ("Command too long" beyond, checked with rs274).
 MAX_LINE = 252
 #: CENTER_ARC_RADIUS_TOLERANCE at the strictest values LinuxCNC's INI accepts, per unit; LinuxCNC refuses
@@ -244,7 +244,9 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
                 continue
             if letter == "P" and (arc or 4 in gs or 64 in gs):
                 continue                              # arc turns, dwell, path blending tolerance
-            if letter in "IJKRPL":
+            if letter == "H" and 43 in gs:
+                continue                              # tool length offset
+            if letter in "IJKRPLHD":
                 raise InputError(f"the word {letter} with no G-code that uses it (LinuxCNC refuses it)",
                                  source, lineno)
             raise InputError(f"the word {letter} (axis or parameter toolpath cannot follow) is not "
