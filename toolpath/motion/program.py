@@ -1,0 +1,291 @@
+"""The motion of any G-code program, as a list of moves a planner model can run.
+
+Understood: G0 (rapid), G1, G2/G3 arcs (centre I/J/K in G91.1 offsets or G90.1 absolute, or radius R) in the
+plane G17/G18/G19, helical arcs, G4 P dwells (seconds), G20/G21 units (everything is converted to mm),
+G90/G91, G93/G94 feed modes, G61/G61.1/G64 [P Q] path modes, modal motion (axis words alone), N numbers,
+``( )`` and ``;`` comments, ``%``, block delete ``/``, and the M words M0-M9 and M30 (those that switch the
+spindle, coolant or pause make every controller we model wait for the machine to stop). Work offsets
+(G54-G59) are taken as one common origin: what is timed is distance, and offsets do not change it.
+
+Refused with an :class:`InputError` naming the line (a time for them would be a guess): G28/G30 (the machine
+goes to a stored position), G53, G92 offsets, G5 splines, canned cycles, G95 feed per revolution, G33, probing,
+parameters and expressions, rotary axes (A/B/C) and extruders (E).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from toolpath.errors import InputError
+
+RAPID, LINE, CW, CCW, DWELL, SYNC = 0, 1, 2, 3, 4, 5
+KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop"}
+MM_PER_INCH = 25.4
+
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_COMMENT = re.compile(r"\([^)]*\)")
+_HARMLESS_G = {17, 18, 19, 20, 21, 40, 49, 54, 55, 56, 57, 58, 59, 59.1, 59.2, 59.3, 61, 61.1, 64, 80, 90,
+               91, 90.1, 91.1, 93, 94, 43.1, 97, 98, 99, 8, 7}
+_REFUSED_G = {28: "G28 (go to a stored position)", 28.1: "G28.1", 30: "G30 (go to a stored position)",
+              30.1: "G30.1", 53: "G53 (machine coordinates)", 92: "G92 (coordinate offset)",
+              92.1: "G92.1", 92.2: "G92.2", 92.3: "G92.3", 10: "G10 (offsets)", 5: "G5 cubic splines",
+              5.1: "G5.1 quadratic splines", 5.2: "G5.2 NURBS blocks", 2.5: "G2.5", 33: "G33 (threading)",
+              33.1: "G33.1 (tapping)", 38.2: "G38.2 (probing)", 38.3: "G38.3 (probing)",
+              38.4: "G38.4 (probing)", 38.5: "G38.5 (probing)", 95: "G95 (feed per revolution)",
+              96: "G96 (constant surface speed)", 41: "G41 (cutter compensation)",
+              42: "G42 (cutter compensation)", 41.1: "G41.1", 42.1: "G42.1", 43: "G43 (tool length offset)",
+              76: "G76 (threading cycle)"}
+_CANNED = {73, 81, 82, 83, 84, 85, 86, 87, 88, 89}
+_SYNC_M = {0, 1, 3, 4, 5, 6, 7, 8, 9, 60}     # pause, spindle, tool change, coolant: the machine stops first
+_END_M = {2, 30}
+_IGNORED_LETTERS = set("FSTNHDLQ")
+
+
+@dataclass
+class Moves:
+    """A program's moves in mm, one row each, in the order they run.
+
+    ``kind``: RAPID, LINE, CW, CCW, DWELL, SYNC. ``start``/``end`` (n, 3). For arcs ``centre`` (n, 3) (the
+    plane's two coordinates; the third is unused), ``plane`` (n,) 17/18/19, ``turns`` (n,) extra full
+    turns (LinuxCNC's P word; 0 otherwise). ``feed`` (n,) in mm/min, or in 1/min when ``inverse`` (G93).
+    ``dwell`` (n,) seconds. ``blend`` (n,) the G64 P tolerance in force (mm; 0 = G61 exact path,
+    -1 = G61.1 exact stop, inf = G64 without P). ``line`` (n,) the 1-based line number.
+    """
+
+    kind: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    centre: np.ndarray
+    plane: np.ndarray
+    turns: np.ndarray
+    feed: np.ndarray
+    inverse: np.ndarray
+    dwell: np.ndarray
+    blend: np.ndarray
+    line: np.ndarray
+    source: str = "<input>"
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+
+def _clean(raw: str, source: str, lineno: int) -> str:
+    text = raw.split(";", 1)[0]
+    if "(" in text or ")" in text:
+        text = _COMMENT.sub(" ", text)
+        if "(" in text or ")" in text:
+            raise InputError("unbalanced parenthesis (comments are '( ... )' on one line)", source, lineno)
+    text = text.strip()
+    if text.startswith("/"):
+        text = text[1:].strip()
+    return text
+
+
+def _words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
+    if "#" in text or "[" in text or "=" in text:
+        raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
+    words, pos = [], 0
+    for m in _WORD.finditer(text):
+        gap = text[pos:m.start()].strip()
+        if gap:
+            raise InputError(f"cannot read {gap[:30]!r} (expected words like X1.5)", source, lineno)
+        words.append((m.group(1).upper(), float(m.group(2))))
+        pos = m.end()
+    rest = text[pos:].strip()
+    if rest:
+        raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
+    return words
+
+
+_PLANE_AXES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
+_OFFSET_LETTER = {0: "I", 1: "J", 2: "K"}
+
+
+def read_program(text: str, source: str = "<input>") -> Moves:
+    """The moves of a G-code program (see the module docstring for what is understood).
+
+    Examples
+    --------
+    >>> m = read_program("G21 G90\\nG1 X10 F600\\nG4 P0.5\\nM2\\n")
+    >>> m.kind.tolist(), m.end[0].tolist(), float(m.feed[0]), float(m.dwell[1])
+    ([1, 4], [10.0, 0.0, 0.0], 600.0, 0.5)
+    """
+    pos = np.zeros(3)
+    scale = 1.0                     # G21 mm; G20 inch
+    absolute, arc_absolute = True, False
+    motion: int | None = None
+    plane = 17
+    feed = None                     # mm/min (G94) or 1/min (G93), as programmed in the current units
+    inverse = False
+    blend = math.inf
+    rows: list[tuple] = []
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        line = _clean(raw, source, lineno)
+        if not line or line == "%":
+            continue
+        words = _words(line, source, lineno)
+        seen: dict[str, float] = {}
+        gs: list[float] = []
+        ms: list[float] = []
+        for letter, value in words:
+            if letter == "G":
+                gs.append(round(value, 1))
+            elif letter == "M":
+                ms.append(value)
+            elif letter in seen:
+                raise InputError(f"the word {letter} appears twice on one line", source, lineno)
+            else:
+                seen[letter] = value
+        new_motion, dwell_here = None, False
+        for g in gs:
+            g = int(g) if g == int(g) else g
+            if g in (0, 1, 2, 3):
+                if new_motion is not None and new_motion != g:
+                    raise InputError(f"G{new_motion} and G{g} on one line contradict each other", source, lineno)
+                new_motion = g
+            elif g == 4:
+                dwell_here = True
+            elif g in (20, 21):
+                scale = MM_PER_INCH if g == 20 else 1.0
+            elif g in (90, 91):
+                absolute = g == 90
+            elif g in (90.1, 91.1):
+                arc_absolute = g == 90.1
+            elif g in (17, 18, 19):
+                plane = g
+            elif g in (93, 94):
+                if (g == 93) != inverse:
+                    feed = None      # a new feed mode needs a new F (G93 every block anyway)
+                inverse = g == 93
+            elif g == 61:
+                blend = 0.0
+            elif g == 61.1:
+                blend = -1.0
+            elif g == 64:
+                blend = seen["P"] * scale if "P" in seen else math.inf
+            elif g == 80:
+                motion = None
+            elif g in _HARMLESS_G:
+                pass
+            elif g in _REFUSED_G:
+                raise InputError(f"{_REFUSED_G[g]} is not modelled; toolpath times G0/G1/G2/G3 moves and "
+                                 "G4 dwells", source, lineno)
+            elif g in _CANNED:
+                raise InputError(f"G{g:g} (a canned cycle) is not modelled; expand it into moves first",
+                                 source, lineno)
+            else:
+                raise InputError(f"unsupported G{g:g}", source, lineno)
+        for letter in seen:
+            if letter not in "XYZIJKRPFSTNHDLQ":
+                raise InputError(f"the word {letter} (an axis or parameter toolpath cannot follow) is not "
+                                 "supported", source, lineno)
+        for m in ms:
+            if m not in _SYNC_M and m not in _END_M and m not in (48, 49, 50, 51, 52, 53, 62, 63, 64, 65):
+                raise InputError(f"M{m:g} is not modelled", source, lineno)
+        if "F" in seen:
+            if not seen["F"] > 0:
+                raise InputError(f"F{seen['F']:g}: a feed must be more than zero", source, lineno)
+            feed = seen["F"]
+        if any(m in _SYNC_M for m in ms):
+            rows.append((SYNC, pos, pos, None, plane, 0, 0.0, False, 0.0, blend, lineno))
+        if dwell_here:
+            if "P" not in seen or seen["P"] < 0:
+                raise InputError("G4 needs P (dwell seconds, zero or more)", source, lineno)
+            rows.append((DWELL, pos, pos, None, plane, 0, 0.0, False, seen["P"], blend, lineno))
+        if new_motion is not None:
+            motion = new_motion
+        axes = [k for k, a in enumerate("XYZ") if a in seen]
+        if axes and not dwell_here:
+            if motion is None:
+                raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
+            target = pos.copy()
+            for k in axes:
+                v = seen["XYZ"[k]] * scale
+                target[k] = v if absolute else pos[k] + v
+            if motion != RAPID:
+                if feed is None:
+                    what = "G93 needs F on every move" if inverse else "a feed move with no feed rate (F)"
+                    raise InputError(what, source, lineno)
+                f = feed if inverse else feed * scale
+            else:
+                f = 0.0
+            centre, turns = None, 0
+            if motion in (CW, CCW):
+                centre, turns = _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source,
+                                            lineno)
+            if motion in (CW, CCW) or np.any(target != pos):
+                rows.append((motion, pos, target, centre, plane, turns, f, inverse and motion != RAPID, 0.0,
+                             blend, lineno))
+            pos = target
+            if inverse:
+                feed = None          # G93: F is for this block only
+        elif motion in (CW, CCW) and any(k in seen for k in "IJKR") and not dwell_here:
+            raise InputError("an arc without end point words", source, lineno)
+        if any(m in _END_M for m in ms):
+            break
+    return _pack(rows, source)
+
+
+def _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source, lineno):
+    a0, a1, _ = _PLANE_AXES[plane]
+    turns = 0
+    if "P" in seen:
+        p = seen["P"]
+        if p != int(p) or p < 1:
+            raise InputError(f"P{p:g} on an arc must be a whole number of turns, 1 or more", source, lineno)
+        turns = int(p) - 1
+    if "R" in seen:
+        # Radius format, as Grbl's gcode.c and the NIST RS274 interpreter solve it: the centre on the
+        # perpendicular bisector of start-end, h_x2_div_d = -sqrt(4 r^2 - d^2) / d; R < 0 the long way round.
+        r = seen["R"] * scale
+        x, y = target[a0] - pos[a0], target[a1] - pos[a1]
+        d2 = x * x + y * y
+        if d2 == 0:
+            raise InputError("an R-format arc with the same start and end (use I/J/K)", source, lineno)
+        h = 4 * r * r - d2
+        if h < -1e-9 * max(1.0, d2):
+            raise InputError(f"R{seen['R']:g} is too small for the distance to the end point", source, lineno)
+        h_x2_div_d = -math.sqrt(max(h, 0.0)) / math.sqrt(d2)
+        if motion == CCW:
+            h_x2_div_d = -h_x2_div_d
+        if r < 0:
+            h_x2_div_d = -h_x2_div_d
+        centre = pos.copy()
+        centre[a0] = pos[a0] + 0.5 * (x - y * h_x2_div_d)
+        centre[a1] = pos[a1] + 0.5 * (y + x * h_x2_div_d)
+        return centre, turns
+    if not any(_OFFSET_LETTER[a] in seen for a in (a0, a1)):
+        raise InputError("an arc needs a centre (I, J, K words of its plane) or R", source, lineno)
+    centre = pos.copy()
+    for a in (a0, a1):
+        v = seen.get(_OFFSET_LETTER[a], 0.0) * scale
+        centre[a] = v if arc_absolute else pos[a] + v
+    r0 = math.hypot(pos[a0] - centre[a0], pos[a1] - centre[a1])
+    r1 = math.hypot(target[a0] - centre[a0], target[a1] - centre[a1])
+    if r0 == 0:
+        raise InputError("an arc of radius zero", source, lineno)
+    # Grbl's rule (gcode.c, error 33): start and end radii may differ by 0.005 mm or 0.1 %, whichever is more.
+    if abs(r1 - r0) > 0.005 and abs(r1 - r0) > 0.001 * r0:
+        raise InputError(f"the arc's end is {abs(r1 - r0):.4f} mm off its circle (start radius {r0:.4f} mm, "
+                         f"end radius {r1:.4f} mm)", source, lineno)
+    return centre, turns
+
+
+def _pack(rows: list[tuple], source: str) -> Moves:
+    n = len(rows)
+    kind = np.array([r[0] for r in rows], dtype=np.int8)
+    start = np.array([r[1] for r in rows], dtype=float).reshape(n, 3)
+    end = np.array([r[2] for r in rows], dtype=float).reshape(n, 3)
+    centre = np.array([r[3] if r[3] is not None else r[1] for r in rows], dtype=float).reshape(n, 3)
+    return Moves(kind=kind, start=start, end=end, centre=centre,
+                 plane=np.array([r[4] for r in rows], dtype=np.int16),
+                 turns=np.array([r[5] for r in rows], dtype=np.int64),
+                 feed=np.array([r[6] for r in rows], dtype=float),
+                 inverse=np.array([r[7] for r in rows], dtype=bool),
+                 dwell=np.array([r[8] for r in rows], dtype=float),
+                 blend=np.array([r[9] for r in rows], dtype=float),
+                 line=np.array([r[10] for r in rows], dtype=np.int64), source=source)
