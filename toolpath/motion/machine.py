@@ -357,7 +357,7 @@ _LENGTHS = {"max_velocity", "max_acceleration", "jerk", "junction_deviation", "a
 
 
 def _toml_line(text: str, key: str) -> int:
-    m = re.search(rf"^\s*{re.escape(key)}\s*=", text, re.MULTILINE)
+    m = re.search(rf"^[ \t]*{re.escape(key)}[ \t]*=", text, re.MULTILINE)
     return text[: m.start()].count("\n") + 1 if m else 1
 
 
@@ -367,9 +367,12 @@ def _read_toml(text: str, path: str) -> Machine:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
-        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(exc)) or "invalid TOML"
-        raise InputError(f"not a Grbl $$ dump, a LinuxCNC INI or valid TOML: {msg}", path,
-                         int(m.group(1)) if m else 1, int(m.group(2)) if m else None) from None
+        at_end = "(at end of document)" in str(exc)
+        msg = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc)) or "invalid TOML"
+        line = int(m.group(1)) if m else (max(1, len(text.rstrip("\n").splitlines())) if at_end else 1)
+        raise InputError(f"not a Grbl $$ dump, a LinuxCNC INI or valid TOML: {msg}"
+                         f"{' at the end of the file' if at_end else ''}", path, line,
+                         int(m.group(2)) if m else None) from None
     if "machine" in data and isinstance(data["machine"], dict) and len(data) == 1:
         data = data["machine"]                     # a [machine] table holding everything is fine too
     for key in data:
