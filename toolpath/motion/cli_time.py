@@ -12,8 +12,11 @@ _BIND_NAMES = {"feed": "at the programmed feed", "machine_velocity": "capped by 
 
 
 def _lines(ranges) -> str:
+    if not ranges:
+        return ""
     text = ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in ranges[:3])
-    return f" (lines {text}{', ...' if len(ranges) > 3 else ''})" if ranges else ""
+    word = "line" if len(ranges) == 1 and ranges[0][0] == ranges[0][1] else "lines"
+    return f" ({word} {text}{', ...' if len(ranges) > 3 else ''})"
 
 
 def format_summary(report: dict) -> str:
@@ -51,10 +54,10 @@ def time_command(program, machine_spec, as_json, quiet):
     from toolpath.motion import load_machine, predict
     machine = load_machine(machine_spec)
     report = predict(read_text(program), machine, source_name(program))
-    if not quiet:
-        for w in report["warnings"]:
-            click.echo(f"toolpath: warning: {w}", err=True)
     if as_json:
         click.echo(json.dumps(report, indent=2, allow_nan=False))
     else:
         click.echo(format_summary(report))
+    if not quiet:                       # after the summary, which they qualify
+        for w in report["warnings"]:
+            click.echo(f"toolpath: warning: {w}", err=True)

@@ -102,7 +102,7 @@ def summarize(sim: dict, machine: Machine, model: str) -> dict:
         more = "" if len(over_feed["lines"]) == 1 else " and elsewhere"
         warnings.append(f"feed {b['programmed'][worst] * 60:g} mm/min ({where}{more}) is above what the "
                         f"machine can do along the move ({b['rapid_rate'][worst] * 60:.0f} mm/min): "
-                        f"{int(over.sum())} blocks run slower than programmed")
+                        f"{int(over.sum())} block{' runs' if over.sum() == 1 else 's run'} slower than programmed")
     fb = peaks[feed_blocks]
     return {
         "time": total,
