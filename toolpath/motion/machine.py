@@ -55,6 +55,8 @@ class Machine:
     path_vmax, path_amax : limits on the tool's path speed / acceleration whatever the axes
         (LinuxCNC ``[TRAJ] MAX_LINEAR_VELOCITY`` / ``MAX_LINEAR_ACCELERATION``), else None.
     cycle_time : the controller's trajectory period in s (LinuxCNC's servo period), else None.
+    max_feed_override : the highest feed override the controller allows (LinuxCNC's ``[DISPLAY]
+        MAX_FEED_OVERRIDE``: its blend arcs are sized for it), else None.
     """
 
     name: str
@@ -71,6 +73,7 @@ class Machine:
     path_vmax: float | None = None
     path_amax: float | None = None
     cycle_time: float | None = None
+    max_feed_override: float | None = None
 
     def __post_init__(self):
         if self.controller not in CONTROLLERS:
@@ -137,9 +140,10 @@ GRBL = Machine("grbl", "grbl", vmax=[500 / 60] * 3, amax=[10.0] * 3, junction_de
                source="Grbl 1.1h factory settings ($110-112 = 500 mm/min, $120-122 = 10 mm/s^2, "
                       "$11 = 0.010 mm, $12 = 0.002 mm)")
 # LinuxCNC 2.9 sample configuration sim/axis/axis_mm.ini: [AXIS_*] MAX_VELOCITY = 30.48 mm/s,
-# MAX_ACCELERATION = 508 mm/s², [TRAJ] MAX_LINEAR_VELOCITY = 53.34 mm/s, [EMCMOT] SERVO_PERIOD = 1 ms.
+# MAX_ACCELERATION = 508 mm/s², [TRAJ] MAX_LINEAR_VELOCITY = 53.34 mm/s, [EMCMOT] SERVO_PERIOD = 1 ms,
+# [DISPLAY] MAX_FEED_OVERRIDE = 1.2.
 LINUXCNC = Machine("linuxcnc", "linuxcnc", vmax=[30.48] * 3, amax=[508.0] * 3, path_vmax=53.34,
-                   path_amax=508.0, cycle_time=0.001,
+                   path_amax=508.0, cycle_time=0.001, max_feed_override=1.2,
                    source="LinuxCNC 2.9 sim/axis/axis_mm.ini (MAX_VELOCITY = 30.48 mm/s, "
                           "MAX_ACCELERATION = 508 mm/s^2, MAX_LINEAR_VELOCITY = 53.34 mm/s, 1 kHz servo)")
 # Marlin 2.1 Configuration.h: DEFAULT_MAX_FEEDRATE {300, 300, 5} mm/s, DEFAULT_MAX_ACCELERATION
@@ -326,10 +330,12 @@ def _read_ini(text: str, path: str) -> Machine:
     path_v = get("TRAJ", "MAX_LINEAR_VELOCITY")
     path_a = get("TRAJ", "MAX_LINEAR_ACCELERATION")
     servo = get("EMCMOT", "SERVO_PERIOD")
+    override = get("DISPLAY", "MAX_FEED_OVERRIDE")
     return replace(LINUXCNC, name=os.path.basename(path), source=f"LinuxCNC INI {path}", vmax=vmax, amax=amax,
                    path_vmax=None if path_v is None else path_v * scale,
                    path_amax=None if path_a is None else path_a * scale,
-                   cycle_time=LINUXCNC.cycle_time if servo is None else servo * 1e-9)
+                   cycle_time=LINUXCNC.cycle_time if servo is None else servo * 1e-9,
+                   max_feed_override=1.0 if override is None else override)
 
 
 # TOML keys -> (what it is, per axis?, zero allowed?). Units: mm, s.
@@ -348,6 +354,7 @@ TOML_KEYS = {
     "path_velocity": "limit on the path speed whatever the axes, units/s",
     "path_acceleration": "limit on the path acceleration whatever the axes, units/s^2",
     "cycle_time": "the controller's trajectory period, s",
+    "max_feed_override": "the highest feed override allowed (LinuxCNC sizes blend arcs for it)",
 }
 _TOML_FIELD = {"max_velocity": "vmax", "max_acceleration": "amax", "path_velocity": "path_vmax",
                "path_acceleration": "path_amax"}

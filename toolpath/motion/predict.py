@@ -72,7 +72,8 @@ def summarize(sim: dict, machine: Machine, model: str) -> dict:
     m = len(t)
     feed_blocks = ~b["rapid"]
     dwell = float(sim["dwell"])
-    ideal = float(np.sum(b["length"] / np.where(b["rapid"], b["rapid_rate"], b["programmed"]))) + dwell
+    ideal = sim["ideal"] if "ideal" in sim else (
+        float(np.sum(b["length"] / np.where(b["rapid"], b["rapid_rate"], b["programmed"]))) + dwell)
     total = float(t.sum()) + dwell
     peaks = sim["peak"]
     window = min(grbl.LOOKAHEAD, m)

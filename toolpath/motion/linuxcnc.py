@@ -1,0 +1,270 @@
+"""LinuxCNC 2.9's trajectory planner (src/emc/tp) as a model, as far as its rules are documented in its code.
+
+What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
+
+- Segments are the program's lines and arcs (G2/G3 are not split). A feed move's speed is at most its
+  feed, the axis-limited velocity along it, ``[TRAJ] MAX_LINEAR_VELOCITY`` and ``length / (1.02 T)``
+  (one servo period T per segment at least: TP_MIN_SEGMENT_CYCLES). Lines accelerate at the axis-limited
+  acceleration along them; arcs at most ``v = sqrt(0.866 a r)`` (BLEND_ACC_RATIO_NORMAL) and tangentially
+  ``a sqrt(1 - (v^2 / (r a))^2)``, at least ``a / 2`` (pmCircleActualMaxVel).
+- G64 (blending): between two lines the corner is replaced by a tangent blend arc (blendComputeParameters):
+  tolerance T = min(P, L_prev / 4, L_next / 4) (P = 0: no limit but those; tcFindBlendTolerance), the
+  half-angle θ of the corner, ``d_geom = min(L_prev / 2, L_next / 2, T cos θ / (1 - sin θ))``,
+  ``R_geom = d_geom tan θ``, ``v_plan = min(sqrt(a_n R_geom), F · max feed override)``, the radius
+  ``R = max(v_plan^2 / a_n, min(s_blend / φ, R_geom))`` and each line trimmed by ``R / tan θ``; the arc
+  runs at ``min(v_plan, F)`` with half the acceleration. Nearly collinear joints (the direction change
+  needs under ARC_BLEND_KINK_RATIO = 0.1 of the axes' acceleration at speed: tpSetupTangent) are tangent:
+  no arc, the speed kept. A reversal within 2° stops.
+- Joints involving a G2/G3 arc are blended at the kink velocity (``v · 0.1 / acc_scale``), not with a
+  blend arc (LinuxCNC fits line-arc and arc-arc blend arcs; that is not modelled).
+- Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
+  ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
+  then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
+
+Not modelled (say so in a report): line-arc and arc-arc blend arcs, the consumption of very short lines
+into blend arcs, parabolic blends, G5 splines (refused by the reader), the servo-period rounding of each
+segment (about half a period per stop).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from toolpath.motion import grbl, program as prog
+from toolpath.motion.machine import Machine
+
+MODEL = ("LinuxCNC 2.9 trajectory planner (documented rules): blend arcs within G64 P between lines, tangent "
+         "joints, arc speed limits, 1.02 servo periods per segment; line-arc blends approximated")
+TP_MIN_SEGMENT_CYCLES = 1.02
+RATIO_TANGENTIAL = 0.5
+RATIO_NORMAL = math.sqrt(1 - RATIO_TANGENTIAL ** 2)
+KINK_RATIO = 0.1                 # [TRAJ] ARC_BLEND_KINK_RATIO default
+SHARP_CORNER = math.radians(2.0)
+TOLERANCE_RATIO = 0.25
+
+
+def _segments(moves: prog.Moves, machine: Machine):
+    """Lines and arcs with their length, start/end tangents, speed and acceleration limits."""
+    rows = []
+    stop_next = True
+    for k in range(len(moves)):
+        kind = moves.kind[k]
+        if kind in (prog.DWELL, prog.SYNC):
+            stop_next = True
+            continue
+        s, e = moves.start[k], moves.end[k]
+        rapid = kind == prog.RAPID
+        blend = moves.blend[k]
+        if kind in (prog.CW, prog.CCW):
+            a0, a1, lin = prog._PLANE_AXES[int(moves.plane[k])]
+            c = moves.centre[k]
+            r0 = s[[a0, a1]] - c[[a0, a1]]
+            rt = e[[a0, a1]] - c[[a0, a1]]
+            radius = math.hypot(*r0)
+            travel = math.atan2(r0[0] * rt[1] - r0[1] * rt[0], r0[0] * rt[0] + r0[1] * rt[1])
+            if kind == prog.CW:
+                travel = travel - 2 * math.pi if travel >= -1e-9 else travel
+            else:
+                travel = travel + 2 * math.pi if travel <= 1e-9 else travel
+            travel += (-1 if kind == prog.CW else 1) * 2 * math.pi * int(moves.turns[k])
+            h = e[lin] - s[lin]
+            length = math.hypot(radius * travel, h)
+            sign = 1 if travel > 0 else -1
+
+            def tangent(vec):
+                t = np.zeros(3)
+                t[a0], t[a1] = -sign * vec[1] * abs(travel) * 1, sign * vec[0] * abs(travel)
+                t[lin] = h / radius if radius else 0.0
+                return t / np.linalg.norm(t)
+            t0 = tangent(r0 / radius)
+            t1 = tangent(rt / max(math.hypot(*rt), 1e-300))
+            plane_axes = [a0, a1]
+            a_max = float(np.min(machine.amax[plane_axes]))
+            v_axes = float(np.min(machine.vmax[plane_axes]))
+            rows.append(("arc", length, t0, t1, radius, a_max, v_axes, moves, k, rapid, blend, stop_next))
+        else:
+            d = e - s
+            length = float(np.linalg.norm(d))
+            if length < 1e-12:
+                continue
+            u = d / length
+            rows.append(("line", length, u, u, 0.0, float(machine.max_acceleration(u)),
+                         float(machine.max_speed(u)), moves, k, rapid, blend, stop_next))
+        stop_next = False
+    return rows
+
+
+def simulate(moves: prog.Moves, machine: Machine) -> dict:
+    """LinuxCNC's execution of ``moves`` (see the module docstring), in the shape of grbl.simulate."""
+    T = machine.cycle_time or 0.001
+    scale = machine.max_feed_override or 1.0
+    rows = _segments(moves, machine)
+    n = len(rows)
+    kind = np.array([r[0] == "arc" for r in rows], dtype=bool)
+    length = np.array([r[1] for r in rows], dtype=float)
+    t_in = np.array([r[2] for r in rows]).reshape(n, 3)
+    t_out = np.array([r[3] for r in rows]).reshape(n, 3)
+    radius = np.array([r[4] for r in rows], dtype=float)
+    a_max = np.array([r[5] for r in rows], dtype=float)
+    v_axes = np.array([r[6] for r in rows], dtype=float)
+    rapid = np.array([r[9] for r in rows], dtype=bool)
+    tol = np.array([r[10] for r in rows], dtype=float)
+    stop_before = np.array([r[11] for r in rows], dtype=bool)
+    line_no = np.array([moves.line[r[8]] for r in rows], dtype=np.int64)
+    feed = np.array([moves.feed[r[8]] / 60.0 for r in rows], dtype=float)
+    inverse = np.array([bool(moves.inverse[r[8]]) for r in rows], dtype=bool)
+    cap = v_axes if machine.path_vmax is None else np.minimum(v_axes, machine.path_vmax)
+    req = np.where(rapid, cap, np.where(inverse, feed * length, feed))
+    vmax = np.minimum(req, cap)
+    # arcs: normal acceleration limit and the tangential share left (pmCircleActualMaxVel)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v_arc = np.sqrt(RATIO_NORMAL * a_max * radius)
+        a_n = np.where(kind, vmax ** 2 / np.where(radius > 0, radius, 1.0), 0.0)
+        ratio = np.where(a_n > RATIO_NORMAL * a_max, RATIO_TANGENTIAL,
+                         np.sqrt(np.clip(1 - (a_n / a_max) ** 2, 0, 1)))
+    vmax = np.where(kind, np.minimum(vmax, v_arc), vmax)
+    acc = np.where(kind, a_max * np.maximum(ratio, RATIO_TANGENTIAL), a_max)
+
+    # Joints j (between segment j and j+1): stop, tangent, or blended.
+    m = max(n - 1, 0)
+    stop = np.zeros(m, dtype=bool)
+    if m:
+        stop |= stop_before[1:]
+        stop |= rapid[:-1] != rapid[1:]
+        stop |= (tol[:-1] <= 0) & np.isfinite(tol[:-1]) & (tol[:-1] < 0)        # G61.1 exact stop
+        stop |= tol[:-1] == 0                                                   # G61 exact path: stops
+    t1, t2 = t_out[:-1], t_in[1:]
+    cosang = np.clip(np.einsum("ij,ij->i", t1, t2), -1, 1)
+    stop |= cosang < -math.cos(SHARP_CORNER)                                   # reversal
+    # tpSetupTangent: acceleration the direction change needs at speed, against the axes' limits
+    v_join = np.minimum(np.minimum(vmax[:-1], req[:-1] * scale), np.minimum(vmax[1:], req[1:] * scale))
+    a_inst = v_join / T + a_max[1:]
+    acc_scale = np.max(np.abs(a_inst[:, None] * (t2 - t1)) / machine.amax[None, :], axis=1) if m else np.zeros(0)
+    arc_joint = kind[:-1] | kind[1:]
+    acc_scale = np.where(arc_joint, acc_scale / RATIO_TANGENTIAL, acc_scale)
+    tangent = (acc_scale < KINK_RATIO) & ~stop
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kink_vel = np.where(tangent, v_join, v_join * KINK_RATIO / np.where(acc_scale > 0, acc_scale, 1))
+    # tangent joints lower both segments' acceleration by the kink's share (tcSetKinkProperties)
+    reduce = np.where(tangent, acc_scale, 0.0)
+    acc = acc * (1 - np.concatenate([[0.0], reduce])) * (1 - np.concatenate([reduce, [0.0]]))
+    blend_ll = ~stop & ~tangent & ~arc_joint
+
+    # Blend arcs between lines (blendComputeParameters), all at once.
+    theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the lines
+    phi = np.pi - 2 * theta
+    T1 = np.where(tol[:-1] > 0, np.where(np.isfinite(tol[:-1]), tol[:-1], 0.0), 0.0)
+    T2 = np.where(tol[1:] > 0, np.where(np.isfinite(tol[1:]), tol[1:], 0.0), 0.0)
+    T1 = np.where(T1 <= 0, TOLERANCE_RATIO * length[:-1], T1)
+    T2 = np.where(T2 <= 0, TOLERANCE_RATIO * length[1:], T2)
+    Tb = np.minimum.reduce([T1, T2, TOLERANCE_RATIO * length[:-1], TOLERANCE_RATIO * length[1:]]) if m else np.zeros(0)
+    a_b = np.minimum(a_max[:-1], a_max[1:])
+    a_nb = a_b * RATIO_NORMAL
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_tol = np.cos(theta) * Tb / (1 - np.sin(theta))
+        d_geom = np.minimum.reduce([0.5 * length[:-1], 0.5 * length[1:], d_tol]) if m else np.zeros(0)
+        R_geom = np.tan(theta) * d_geom
+        v_goal = np.maximum(req[:-1], req[1:]) * scale
+        v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]) if machine.path_vmax is None else
+                            np.minimum(np.minimum(cap[:-1], cap[1:]), machine.path_vmax))
+        v_plan = np.minimum(np.sqrt(a_nb * R_geom), v_goal)
+        a_par = 0.5 * a_b
+        v_tri = np.sqrt(2 * a_par * d_geom)
+        s_blend = np.minimum(v_tri, v_plan) / a_par * v_plan
+        R_blend = np.minimum(s_blend / phi, R_geom)
+        R_plan = np.maximum(v_plan ** 2 / a_nb, R_blend)
+        d_plan = np.where(blend_ll, R_plan / np.tan(theta), 0.0)
+    v_actual = np.minimum(v_plan, np.maximum(req[:-1], req[1:]))
+    arc_len = R_plan * phi
+    # tpChooseBestBlend / isArcBlendFaster: a blend arc too short to hold its speed for 1.02 servo periods
+    # loses to a tangent joint at the kink velocity (both segments then lose the kink's share of
+    # acceleration, ARC_BLEND_KINK_RATIO).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        arc_v = np.minimum(v_actual, arc_len / (T * TP_MIN_SEGMENT_CYCLES))
+    kinked = blend_ll & (kink_vel > arc_v)
+    blend_ll &= ~kinked
+    d_plan = np.where(blend_ll, d_plan, 0.0)
+    red = np.where(kinked, KINK_RATIO, 0.0)
+    acc = acc * (1 - np.concatenate([[0.0], red])) * (1 - np.concatenate([red, [0.0]]))
+
+    # The path as LinuxCNC runs it: trimmed lines and blend arcs, in order.
+    trim_start = np.concatenate([[0.0], d_plan])
+    trim_end = np.concatenate([d_plan, [0.0]])
+    seg_len = np.maximum(length - trim_start - trim_end, 0.0)
+    L = np.empty(n + m)
+    V = np.empty(n + m)
+    A = np.empty(n + m)
+    P = np.empty(n + m)                        # the rate programmed (a blend arc: its planned speed)
+    C = np.empty(n + m)                        # what the machine allows along it
+    line_out = np.empty(n + m, dtype=np.int64)
+    L[0::2], V[0::2], A[0::2], P[0::2], C[0::2], line_out[0::2] = seg_len, vmax, acc, req, cap, line_no
+    if m:
+        L[1::2] = np.where(blend_ll, arc_len, 0.0)
+        V[1::2] = np.where(blend_ll, v_actual, np.inf)
+        A[1::2] = np.where(blend_ll, a_b * RATIO_TANGENTIAL, np.inf)
+        P[1::2] = np.where(blend_ll, v_actual, np.inf)
+        C[1::2] = np.inf
+        line_out[1::2] = line_no[1:]
+    rapid_all = np.repeat(rapid, 2)[: n + m]
+    # joint limits after each element: between a line and its blend arc the path is tangent
+    jlim = np.full(n + m, np.inf)
+    if m:
+        jlim[0:-1:2] = np.where(blend_ll, np.inf, np.where(stop, 0.0, kink_vel))
+    jlim[-1] = 0.0
+    keep = L > 1e-12
+    if not keep.any():
+        return _empty()
+    jl = _fold_min(jlim, keep)                 # a dropped element's joint folds into the one before
+    idx = np.flatnonzero(keep)
+    L, V, A, P, C, line_out, rapid_out = L[idx], V[idx], A[idx], P[idx], C[idx], line_out[idx], rapid_all[idx]
+    V = np.minimum(V, L / (T * TP_MIN_SEGMENT_CYCLES))          # TP_MIN_SEGMENT_CYCLES
+    # exit limit of element i: its joint, and the speeds on both sides
+    exit_cap = np.minimum(jl, np.minimum(V, np.concatenate([V[1:], [0.0]])))
+    exit_cap[-1] = 0.0
+    # Backward pass exit_i^2 <= exit_{i+1}^2 + 2 A_{i+1} L_{i+1}, unrolled with suffix sums:
+    # back_i = min_{j>=i} (e_j + S_{j+1}) - S_{i+1}, S_k = sum_{l<k} 2 A_l L_l (stops are zeros in e).
+    c = 2 * A * L
+    S = np.concatenate([[0.0], np.cumsum(c)])
+    e2 = exit_cap ** 2
+    back = np.minimum.accumulate((e2 + S[1:])[::-1])[::-1] - S[1:]
+    # Forward pass from rest: w_{i+1} = min(back_i, w_i + c_i) = S_{i+1} + min(0, min_{l<=i} (back_l - S_{l+1})).
+    w_next = S[1:] + np.minimum(0.0, np.minimum.accumulate(back - S[1:]))
+    w = np.maximum(np.concatenate([[0.0], w_next[:-1]]), 0.0)
+    entry = np.sqrt(w)
+    exit_ = np.sqrt(np.maximum(np.concatenate([w[1:], [0.0]]), 0.0))
+    t, peak = grbl.trapezoid(L, entry, exit_, V, A)
+    reached = peak >= V * (1 - 1e-9)
+    capped = P > C * (1 + 1e-9)
+    binds = np.where(reached, np.where(capped & ~rapid_out, "machine_velocity", "feed"), "acceleration")
+    binds = np.where(reached & rapid_out, "rapid", binds)
+    dwell = float(np.sum(moves.dwell[moves.kind == prog.DWELL]))
+    blocks = {"length": L, "rapid": rapid_out, "rapid_rate": C, "programmed": P, "line": line_out, "nominal": V}
+    # ideal time: the programmed feed over the programmed lengths (blend arcs are not programmed)
+    ideal = float(np.sum(length / np.where(rapid, cap, req))) + dwell
+    return {"blocks": blocks, "time": t, "entry": entry, "exit": exit_, "peak": peak, "binds": binds,
+            "dwell": dwell, "ideal": ideal}
+
+
+def _fold_min(jlim, keep):
+    """For kept elements, the minimum joint limit from it up to (not including) the next kept one."""
+    out = []
+    cur = None
+    for lim, k in zip(jlim, keep):
+        if k:
+            if cur is not None:
+                out.append(cur)
+            cur = lim
+        elif cur is not None:
+            cur = min(cur, lim)
+    out.append(cur if cur is not None else 0.0)
+    return np.array(out, dtype=float)
+
+
+def _empty():
+    z = np.zeros(0)
+    return {"blocks": {"length": z, "rapid": np.zeros(0, bool), "rapid_rate": z, "programmed": z,
+                       "line": np.zeros(0, np.int64), "nominal": z},
+            "time": z, "entry": z, "exit": z, "peak": z, "binds": np.zeros(0, dtype="<U16"), "dwell": 0.0,
+            "ideal": 0.0}
