@@ -94,44 +94,45 @@ def expand(moves: prog.Moves, machine: Machine):
 
     Returns a dict of arrays, plus ``end_dwell`` (s, after the last block) and ``syncs`` (how many waits)."""
     tol = machine.arc_tolerance if machine.arc_tolerance else 0.002
-    targets, feed, inverse, brk, line, dwell_before = [], [], [], [], [], []
-    pending_break, pending_dwell, syncs = True, 0.0, 0
-    for k in range(len(moves)):
-        kind = moves.kind[k]
-        if kind in (prog.DWELL, prog.SYNC):
-            pending_break = True
-            syncs += 1
-            if kind == prog.DWELL:
-                pending_dwell += math.ceil(moves.dwell[k] / DWELL_TIME_STEP - 1e-9) * DWELL_TIME_STEP
-            continue
-        f = moves.feed[k] / 60.0
-        inv = bool(moves.inverse[k])
-        if kind in (prog.CW, prog.CCW):
-            pts, n = _arc_points(moves.start[k], moves.end[k], moves.centre[k], moves.plane[k],
-                                 kind == prog.CW, moves.turns[k], tol)
-            if inv and n:
-                f, inv = f * n, False   # mc_arc: "feed_rate *= segments", then absolute mode (mm/min)
-        else:
-            pts = moves.end[k][None, :]
-        m = len(pts)
-        targets.append(pts)
-        feed.append(np.full(m, 0.0 if kind == prog.RAPID else f))
-        inverse.append(np.full(m, inv))
-        b = np.zeros(m, dtype=bool)
-        b[0] = pending_break
-        brk.append(b)
-        d = np.zeros(m)
-        d[0] = pending_dwell
-        dwell_before.append(d)
-        line.append(np.full(m, moves.line[k]))
-        pending_break, pending_dwell = False, 0.0
-    if not targets:
-        return {"targets": np.zeros((0, 3)), "feed": np.zeros(0), "inverse": np.zeros(0, bool),
-                "brk": np.zeros(0, bool), "line": np.zeros(0, np.int64), "dwell_before": np.zeros(0),
-                "end_dwell": pending_dwell, "syncs": syncs}
-    return {"targets": np.concatenate(targets), "feed": np.concatenate(feed),
-            "inverse": np.concatenate(inverse), "brk": np.concatenate(brk), "line": np.concatenate(line),
-            "dwell_before": np.concatenate(dwell_before), "end_dwell": pending_dwell, "syncs": syncs}
+    kind = moves.kind
+    waits = (kind == prog.DWELL) | (kind == prog.SYNC)
+    motion = np.flatnonzero(~waits)
+    # G4 P: ceil(20 P) steps of 50 ms (delay_sec)
+    dwell_s = np.where(kind == prog.DWELL, np.ceil(moves.dwell / DWELL_TIME_STEP - 1e-9) * DWELL_TIME_STEP, 0.0)
+    cum_wait = np.concatenate([[0], np.cumsum(waits)])
+    cum_dwell = np.concatenate([[0.0], np.cumsum(dwell_s)])
+    prev_motion = np.concatenate([[0], motion[:-1] + 1])          # waits counted since the previous move
+    brk_move = cum_wait[motion] > cum_wait[prev_motion]
+    if len(motion):
+        brk_move[0] = True
+    dwell_move = cum_dwell[motion] - cum_dwell[prev_motion]
+    end_dwell = float(cum_dwell[-1] - (cum_dwell[motion[-1] + 1] if len(motion) else 0.0))
+    feed = moves.feed[motion] / 60.0
+    inverse = moves.inverse[motion].copy()
+    feed = np.where(kind[motion] == prog.RAPID, 0.0, feed)
+    counts = np.ones(len(motion), dtype=np.int64)
+    arcs = {}
+    for i in np.flatnonzero((kind[motion] == prog.CW) | (kind[motion] == prog.CCW)):
+        k = motion[i]
+        pts, n = _arc_points(moves.start[k], moves.end[k], moves.centre[k], moves.plane[k],
+                             kind[k] == prog.CW, moves.turns[k], tol)
+        arcs[i] = pts
+        counts[i] = len(pts)
+        if inverse[i] and n:
+            feed[i], inverse[i] = feed[i] * n, False   # mc_arc: "feed_rate *= segments", then mm/min
+    total = int(counts.sum())
+    first = np.cumsum(counts) - counts
+    targets = np.empty((total, 3))
+    targets[first] = moves.end[motion]
+    for i, pts in arcs.items():
+        targets[first[i]:first[i] + counts[i]] = pts
+    brk = np.zeros(total, dtype=bool)
+    brk[first] = brk_move
+    dwell_before = np.zeros(total)
+    dwell_before[first] = dwell_move
+    return {"targets": targets, "feed": np.repeat(feed, counts), "inverse": np.repeat(inverse, counts),
+            "brk": brk, "line": np.repeat(moves.line[motion], counts), "dwell_before": dwell_before,
+            "end_dwell": end_dwell, "syncs": int(waits.sum())}
 
 
 def _lround(x):

@@ -45,76 +45,80 @@ SHARP_CORNER = math.radians(2.0)
 TOLERANCE_RATIO = 0.25
 
 
-def _segments(moves: prog.Moves, machine: Machine):
-    """Lines and arcs with their length, start/end tangents, speed and acceleration limits."""
-    rows = []
-    stop_next = True
-    for k in range(len(moves)):
-        kind = moves.kind[k]
-        if kind in (prog.DWELL, prog.SYNC):
-            stop_next = True
-            continue
-        s, e = moves.start[k], moves.end[k]
-        rapid = kind == prog.RAPID
-        blend = moves.blend[k]
-        if kind in (prog.CW, prog.CCW):
-            a0, a1, lin = prog._PLANE_AXES[int(moves.plane[k])]
-            c = moves.centre[k]
-            r0 = s[[a0, a1]] - c[[a0, a1]]
-            rt = e[[a0, a1]] - c[[a0, a1]]
-            radius = math.hypot(*r0)
-            travel = math.atan2(r0[0] * rt[1] - r0[1] * rt[0], r0[0] * rt[0] + r0[1] * rt[1])
-            if kind == prog.CW:
-                travel = travel - 2 * math.pi if travel >= -1e-9 else travel
-            else:
-                travel = travel + 2 * math.pi if travel <= 1e-9 else travel
-            travel += (-1 if kind == prog.CW else 1) * 2 * math.pi * int(moves.turns[k])
-            h = e[lin] - s[lin]
-            length = math.hypot(radius * travel, h)
-            sign = 1 if travel > 0 else -1
+def _arc_geometry(s, e, c, plane, cw, turns):
+    """Length, start and end unit tangents and radius of a (helical) arc."""
+    a0, a1, lin = prog._PLANE_AXES[int(plane)]
+    r0 = s[[a0, a1]] - c[[a0, a1]]
+    rt = e[[a0, a1]] - c[[a0, a1]]
+    radius = math.hypot(*r0)
+    travel = math.atan2(r0[0] * rt[1] - r0[1] * rt[0], r0[0] * rt[0] + r0[1] * rt[1])
+    if cw:
+        travel = travel - 2 * math.pi if travel >= -1e-9 else travel
+    else:
+        travel = travel + 2 * math.pi if travel <= 1e-9 else travel
+    travel += (-1 if cw else 1) * 2 * math.pi * int(turns)
+    h = e[lin] - s[lin]
+    length = math.hypot(radius * travel, h)
+    sign = 1.0 if travel > 0 else -1.0
 
-            def tangent(vec):
-                t = np.zeros(3)
-                t[a0], t[a1] = -sign * vec[1] * abs(travel) * 1, sign * vec[0] * abs(travel)
-                t[lin] = h / radius if radius else 0.0
-                return t / np.linalg.norm(t)
-            t0 = tangent(r0 / radius)
-            t1 = tangent(rt / max(math.hypot(*rt), 1e-300))
-            plane_axes = [a0, a1]
-            a_max = float(np.min(machine.amax[plane_axes]))
-            v_axes = float(np.min(machine.vmax[plane_axes]))
-            rows.append(("arc", length, t0, t1, radius, a_max, v_axes, moves, k, rapid, blend, stop_next))
-        else:
-            d = e - s
-            length = float(np.linalg.norm(d))
-            if length < 1e-12:
-                continue
-            u = d / length
-            rows.append(("line", length, u, u, 0.0, float(machine.max_acceleration(u)),
-                         float(machine.max_speed(u)), moves, k, rapid, blend, stop_next))
-        stop_next = False
-    return rows
+    def tangent(vec):
+        t = np.zeros(3)
+        t[a0], t[a1] = -sign * vec[1] * abs(travel) * radius, sign * vec[0] * abs(travel) * radius
+        t[lin] = h
+        return t / np.linalg.norm(t)
+    return length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1)
+
+
+def _segments(moves: prog.Moves, machine: Machine) -> dict:
+    """Lines and arcs: length, start/end tangents, radius, acceleration and axis speed limits, flags."""
+    kind = moves.kind
+    waits = (kind == prog.DWELL) | (kind == prog.SYNC)
+    d = moves.end - moves.start
+    length = np.linalg.norm(d, axis=1)
+    is_arc = (kind == prog.CW) | (kind == prog.CCW)
+    keep = ~waits & (is_arc | (length > 1e-12))
+    idx = np.flatnonzero(keep)
+    cum_wait = np.concatenate([[0], np.cumsum(waits)])
+    prev = np.concatenate([[0], idx[:-1] + 1])
+    stop_before = cum_wait[idx] > cum_wait[prev]
+    if len(idx):
+        stop_before[0] = True
+    L = length[idx].copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = d[idx] / np.where(L > 0, L, 1.0)[:, None]
+    t_in, t_out = u.copy(), u.copy()
+    radius = np.zeros(len(idx))
+    a_max = machine.max_acceleration(u) if len(idx) else np.zeros(0)
+    v_axes = machine.max_speed(u) if len(idx) else np.zeros(0)
+    arc_rows = np.flatnonzero(is_arc[idx])
+    for i in arc_rows:                              # arcs are few; each is one segment
+        k = idx[i]
+        L[i], t_in[i], t_out[i], radius[i], axes = _arc_geometry(moves.start[k], moves.end[k], moves.centre[k],
+                                                                 moves.plane[k], kind[k] == prog.CW,
+                                                                 moves.turns[k])
+        a_max[i] = float(np.min(machine.amax[list(axes)]))
+        v_axes[i] = float(np.min(machine.vmax[list(axes)]))
+    return {"idx": idx, "arc": is_arc[idx], "length": L, "t_in": t_in, "t_out": t_out, "radius": radius,
+            "a_max": a_max, "v_axes": v_axes, "rapid": kind[idx] == prog.RAPID, "tol": moves.blend[idx],
+            "stop_before": stop_before}
 
 
 def simulate(moves: prog.Moves, machine: Machine) -> dict:
     """LinuxCNC's execution of ``moves`` (see the module docstring), in the shape of grbl.simulate."""
     T = machine.cycle_time or 0.001
     scale = machine.max_feed_override or 1.0
-    rows = _segments(moves, machine)
-    n = len(rows)
-    kind = np.array([r[0] == "arc" for r in rows], dtype=bool)
-    length = np.array([r[1] for r in rows], dtype=float)
-    t_in = np.array([r[2] for r in rows]).reshape(n, 3)
-    t_out = np.array([r[3] for r in rows]).reshape(n, 3)
-    radius = np.array([r[4] for r in rows], dtype=float)
-    a_max = np.array([r[5] for r in rows], dtype=float)
-    v_axes = np.array([r[6] for r in rows], dtype=float)
-    rapid = np.array([r[9] for r in rows], dtype=bool)
-    tol = np.array([r[10] for r in rows], dtype=float)
-    stop_before = np.array([r[11] for r in rows], dtype=bool)
-    line_no = np.array([moves.line[r[8]] for r in rows], dtype=np.int64)
-    feed = np.array([moves.feed[r[8]] / 60.0 for r in rows], dtype=float)
-    inverse = np.array([bool(moves.inverse[r[8]]) for r in rows], dtype=bool)
+    g = _segments(moves, machine)
+    n = len(g["idx"])
+    if n == 0:
+        out = _empty()
+        out["dwell"] = out["ideal"] = float(np.sum(moves.dwell[moves.kind == prog.DWELL]))
+        return out
+    kind, length, t_in, t_out = g["arc"], g["length"], g["t_in"], g["t_out"]
+    radius, a_max, v_axes, rapid, tol = g["radius"], g["a_max"], g["v_axes"], g["rapid"], g["tol"]
+    stop_before = g["stop_before"]
+    line_no = moves.line[g["idx"]]
+    feed = moves.feed[g["idx"]] / 60.0
+    inverse = moves.inverse[g["idx"]]
     cap = v_axes if machine.path_vmax is None else np.minimum(v_axes, machine.path_vmax)
     req = np.where(rapid, cap, np.where(inverse, feed * length, feed))
     vmax = np.minimum(req, cap)
@@ -248,18 +252,10 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
 
 
 def _fold_min(jlim, keep):
-    """For kept elements, the minimum joint limit from it up to (not including) the next kept one."""
-    out = []
-    cur = None
-    for lim, k in zip(jlim, keep):
-        if k:
-            if cur is not None:
-                out.append(cur)
-            cur = lim
-        elif cur is not None:
-            cur = min(cur, lim)
-    out.append(cur if cur is not None else 0.0)
-    return np.array(out, dtype=float)
+    """For each kept element, the lowest joint limit from it up to the next kept one (the joints of dropped,
+    zero-length elements fold into the element before)."""
+    idx = np.flatnonzero(keep)
+    return np.minimum.reduceat(jlim, idx) if len(idx) else np.zeros(0)
 
 
 def _empty():

@@ -88,6 +88,9 @@ def _clean(raw: str, source: str, lineno: int) -> str:
 def _words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
     if "#" in text or "[" in text or "=" in text:
         raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
+    found = _WORD.findall(text)
+    if not _WORD.sub("", text).strip():        # the common case: nothing but words
+        return [(letter.upper(), float(value)) for letter, value in found]
     words, pos = [], 0
     for m in _WORD.finditer(text):
         gap = text[pos:m.start()].strip()
@@ -114,7 +117,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
     >>> m.kind.tolist(), m.end[0].tolist(), float(m.feed[0]), float(m.dwell[1])
     ([1, 4], [10.0, 0.0, 0.0], 600.0, 0.5)
     """
-    pos = np.zeros(3)
+    pos = [0.0, 0.0, 0.0]          # a list: per-line numpy calls would dominate a long program
     scale = 1.0                     # G21 mm; G20 inch
     absolute, arc_absolute = True, False
     motion: int | None = None
@@ -202,7 +205,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
         if axes and not dwell_here:
             if motion is None:
                 raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
-            target = pos.copy()
+            target = list(pos)
             for k in axes:
                 v = seen["XYZ"[k]] * scale
                 target[k] = v if absolute else pos[k] + v
@@ -217,7 +220,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
             if motion in (CW, CCW):
                 centre, turns = _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source,
                                             lineno)
-            if motion in (CW, CCW) or np.any(target != pos):
+            if motion in (CW, CCW) or target != pos:
                 rows.append((motion, pos, target, centre, plane, turns, f, inverse and motion != RAPID, 0.0,
                              blend, lineno))
             pos = target
@@ -231,6 +234,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
 
 
 def _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source, lineno):
+    pos, target = np.asarray(pos, dtype=float), np.asarray(target, dtype=float)
     a0, a1, _ = _PLANE_AXES[plane]
     turns = 0
     if "P" in seen:
