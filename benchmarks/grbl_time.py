@@ -72,15 +72,19 @@ def simulate(program: str, settings: dict | None, exe: str) -> float:
     return float(times[moving[-1] + 1] - times[0])
 
 
-def curls(n: int = 6, seed: int = 3) -> np.ndarray:
-    """A path of small loops, radii 0.5-2 mm, along a line (a prolate cycloid)."""
+def curls(n: int = 8, seed: int = 3) -> np.ndarray:
+    """A serpentine of tight U-turns, radii 0.5-2 mm, joined by 3 mm legs (no self-crossing)."""
     rng = np.random.default_rng(seed)
-    pts, x = [], 0.0
+    pts, x, up = [np.array([[0.0, 0.0]])], 0.0, True
     for _ in range(n):
         r = rng.uniform(0.5, 2.0)
-        t = np.linspace(0, 2 * np.pi, 13)[:-1]
-        pts.append(np.column_stack([x + 1.5 * r * t / np.pi + r * np.sin(t), r - r * np.cos(t)]))
-        x += 3 * r
+        y0, y1 = (0.0, 3.0) if up else (3.0, 0.0)
+        t = np.linspace(np.pi, 0, 7) if up else np.linspace(-np.pi, 0, 7)
+        pts.append(np.array([[x, y1]]))
+        pts.append(np.column_stack([x + r + r * np.cos(t), y1 + r * np.sin(t)])[1:])
+        x += 2 * r
+        pts.append(np.array([[x, y0]]))
+        up = not up
     return np.vstack(pts)
 
 
