@@ -47,7 +47,8 @@ def time_command(program, machine_spec, as_json, quiet):
     """Predict how long PROGRAM (any G-code, '-' for stdin) takes on a machine.
 
     The controller's planner is modelled (Grbl 1.1h: junction deviation, its 15-block look-ahead,
-    per-axis limits, arcs split at $12). Prints the time, the time at the programmed feeds without
+    per-axis limits, arcs split at $12; LinuxCNC 2.9: G64 blend arcs, arc speed limits, one servo
+    period per segment). Prints the time, the time at the programmed feeds without
     acceleration, speeds, the peak block rate and what limited the speed where.
     """
     from toolpath.io import read_text, source_name
