@@ -137,8 +137,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     if m:
         stop |= stop_before[1:]
         stop |= rapid[:-1] != rapid[1:]
-        stop |= (tol[:-1] <= 0) & np.isfinite(tol[:-1]) & (tol[:-1] < 0)        # G61.1 exact stop
-        stop |= tol[:-1] == 0                                                   # G61 exact path: stops
+        stop |= tol[:-1] <= 0            # G61 (0) and G61.1 (-1): exact path / exact stop at the end
     t1, t2 = t_out[:-1], t_in[1:]
     cosang = np.clip(np.einsum("ij,ij->i", t1, t2), -1, 1)
     stop |= cosang < -math.cos(SHARP_CORNER)                                   # reversal
@@ -171,8 +170,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
         d_geom = np.minimum.reduce([0.5 * length[:-1], 0.5 * length[1:], d_tol]) if m else np.zeros(0)
         R_geom = np.tan(theta) * d_geom
         v_goal = np.maximum(req[:-1], req[1:]) * scale
-        v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]) if machine.path_vmax is None else
-                            np.minimum(np.minimum(cap[:-1], cap[1:]), machine.path_vmax))
+        v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]))
         v_plan = np.minimum(np.sqrt(a_nb * R_geom), v_goal)
         a_par = 0.5 * a_b
         v_tri = np.sqrt(2 * a_par * d_geom)
