@@ -3,8 +3,8 @@
     python benchmarks/grbl_time.py [--quick] [--only NAME]
 
 Builds the simulator with ../shared/controllers/build_grbl_sim.sh (or $GRBL_SIM_DIR), writes toolpath's own
-grbl programs (G1 lines at tolerance 0.01 and 0.002 mm, --arcs) for the shipped contour and for curls and a
-wiggly contour, runs each on factory settings and on a fast machine ($110-112 = 5000 mm/min, $120-122 =
+grbl programs (G1 lines at tolerance 0.01 and 0.002 mm, --arcs) for the shipped contour, helix and a 3D
+OMPL path, and for curls, a wiggly contour and a zigzag with exact-stop corners (G4 P0), runs each on factory settings and on a fast machine ($110-112 = 5000 mm/min, $120-122 =
 500 mm/s^2), and prints predicted against simulated time. The simulated time is from the first step to the
 last (step log every 5 ms). Needs the simulator; the tests do not.
 """
@@ -88,6 +88,12 @@ def curls(n: int = 8, seed: int = 3) -> np.ndarray:
     return np.vstack(pts)
 
 
+def corners() -> np.ndarray:
+    """A zigzag whose turns are sharper than 60 degrees (split into exact-stop pieces: G4 P0 between them),
+    with gentle bends in between."""
+    return np.array([[0, 0], [3, 0.4], [6, 0], [2, 3], [5, 3.5], [8, 3], [4, 6], [7, 6.4], [10, 6]], float)
+
+
 def wiggly(length: float = 120.0, n: int = 60) -> np.ndarray:
     """A wiggly contour: a sine of varying amplitude and wavelength along x."""
     x = np.linspace(0, length, n)
@@ -108,8 +114,12 @@ def main() -> None:
     args = ap.parse_args()
     exe = os.path.join(sim_dir(), "grbl_sim.exe")
     tmp = tempfile.mkdtemp(prefix="grbl_time_")
-    shapes = {"contour": (os.path.join(ROOT, "samples", "contour.csv"), ["--closed"])}
-    for name, pts in (("curls", curls()), ("wiggly", wiggly())):
+    samples = os.path.join(ROOT, "samples")
+    shapes = {"contour": (os.path.join(samples, "contour.csv"), ["--closed"])}
+    if not args.quick:
+        shapes["helix3d"] = (os.path.join(samples, "helix3d.csv"), [])
+        shapes["window3d"] = (os.path.join(samples, "ompl_window3d_prm_short.txt"), ["--safe-z", "100"])
+    for name, pts in (("curls", curls()), ("wiggly", wiggly()), ("corners", corners())):
         path = os.path.join(tmp, f"{name}.csv")
         np.savetxt(path, pts, delimiter=",", header="x,y", comments="", fmt="%.4f")
         shapes[name] = (path, [])
