@@ -284,3 +284,24 @@ def test_cli_time_prints_and_reports_json(tmp_path):
     bad.write_text("G21\nG1 X1 F100\nG92 X0\n")
     r = run_cli("time", bad, "--machine", "grbl")
     assert r.returncode == 3 and f"{bad}:3" in r.stderr
+
+
+def test_inverse_time_feed_is_f_times_length():
+    # G93 F6: the move takes 1/6 min; Grbl sets its rate to F * length = 60 mm/min = 1 mm/s, then ramps
+    # (0.1 s and 0.05 mm each way at 10 mm/s^2): 10 s + 0.1 s.
+    r = run("G21 G90 G93\nG1 X10 F6\nM2\n")
+    assert r["time"].sum() == pytest.approx(ramp_time(0, 0, 1.0, 10, 10), rel=1e-12)
+    assert r["time"].sum() == pytest.approx(10.1, rel=1e-12)
+
+
+def test_inverse_time_arc_runs_at_f_times_segments_as_mc_arc_does():
+    # mc_arc multiplies an inverse-time feed by its segment count and then treats it as mm/min.
+    text = "G21 G90\nG0 X5\nG93 G2 X5 Y0 I-5 J0 F0.5\nM2\n"
+    b = grbl.blocks(read_program(text), EXACT)
+    n = grbl.arc_segments(2 * math.pi, 5.0, 0.002)
+    np.testing.assert_allclose(b["programmed"][1:], 0.5 * n / 60)
+
+
+def test_marlin_dwell_is_in_milliseconds():
+    rep = predict("G21 G90\nG1 X10 F300\nG4 P230\nM2\n", load_machine("marlin"))
+    assert rep["dwell_time"] == pytest.approx(0.23)         # not in Grbl's 50 ms steps

@@ -97,8 +97,9 @@ def expand(moves: prog.Moves, machine: Machine):
     kind = moves.kind
     waits = (kind == prog.DWELL) | (kind == prog.SYNC)
     motion = np.flatnonzero(~waits)
-    # G4 P: ceil(20 P) steps of 50 ms (delay_sec)
-    dwell_s = np.where(kind == prog.DWELL, np.ceil(moves.dwell / DWELL_TIME_STEP - 1e-9) * DWELL_TIME_STEP, 0.0)
+    # G4 P: Grbl waits ceil(20 P) steps of 50 ms (delay_sec); other controllers the time asked
+    steps = np.ceil(moves.dwell / DWELL_TIME_STEP - 1e-9) * DWELL_TIME_STEP
+    dwell_s = np.where(kind == prog.DWELL, steps if machine.controller == "grbl" else moves.dwell, 0.0)
     cum_wait = np.concatenate([[0], np.cumsum(waits)])
     cum_dwell = np.concatenate([[0.0], np.cumsum(dwell_s)])
     prev_motion = np.concatenate([[0], motion[:-1] + 1])          # waits counted since the previous move
