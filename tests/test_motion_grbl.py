@@ -305,3 +305,12 @@ def test_inverse_time_arc_runs_at_f_times_segments_as_mc_arc_does():
 def test_marlin_dwell_is_in_milliseconds():
     rep = predict("G21 G90\nG1 X10 F300\nG4 P230\nM2\n", load_machine("marlin"))
     assert rep["dwell_time"] == pytest.approx(0.23)         # not in Grbl's 50 ms steps
+
+
+def test_profile_block_rate_caps_short_blocks(tmp_path):
+    # 10 blocks/s: 0.1 mm blocks at most 1 mm/s (F300 asks 5 mm/s); 10 mm take 10 s plus a 0.1 s ramp.
+    path = tmp_path / "slow.toml"
+    path.write_text('controller = "grbl"\nblock_rate = 10\n')
+    text = "G21 G90\nG1 F300\n" + "".join(f"X{0.1 * (k + 1):.1f}\n" for k in range(100)) + "M2\n"
+    assert predict(text, GRBL)["time"] == pytest.approx(2.5, rel=1e-9)
+    assert predict(text, load_machine(str(path)))["time"] == pytest.approx(10.1, rel=1e-9)

@@ -173,6 +173,10 @@ def blocks(moves: prog.Moves, machine: Machine) -> dict:
     rapid = feed == 0
     programmed = np.where(rapid, rapid_rate, np.where(inverse, feed * length, feed))
     nominal = np.maximum(np.minimum(programmed, rapid_rate), MINIMUM_FEED_RATE)
+    if machine.block_rate:
+        # A profile's block rate (not Grbl's own: a link or a slower controller): a block lasts at least
+        # 1 / block_rate, which caps its speed at length * block_rate (the buffer would run dry otherwise).
+        nominal = np.minimum(nominal, np.maximum(length * machine.block_rate, MINIMUM_FEED_RATE))
     if len(keep):
         brk[0] = True
     return {"length": length, "unit": unit, "accel": accel, "rapid_rate": rapid_rate,
