@@ -314,3 +314,18 @@ def test_profile_block_rate_caps_short_blocks(tmp_path):
     text = "G21 G90\nG1 F300\n" + "".join(f"X{0.1 * (k + 1):.1f}\n" for k in range(100)) + "M2\n"
     assert predict(text, GRBL)["time"] == pytest.approx(2.5, rel=1e-9)
     assert predict(text, load_machine(str(path)))["time"] == pytest.approx(10.1, rel=1e-9)
+
+
+def test_report_rates_and_speeds_from_the_block_times():
+    text = "G21 G90\nG1 F300\n" + "".join(f"X{0.5 * (k + 1):.1f}\n" for k in range(40)) + "G0 X0\nM2\n"
+    rep = predict(text, EXACT)
+    r = run(text)
+    t = r["time"]
+    windows = [t[i:i + 15].sum() for i in range(len(t) - 14)]
+    assert rep["peak_block_rate"] == pytest.approx(15 / min(windows))
+    assert rep["shortest_block_s"] == pytest.approx(t.min())
+    assert rep["max_speed"] == pytest.approx(500.0)             # the rapid back, at $110
+    assert rep["min_speed"] == pytest.approx(60 * r["peak"][:40].min())
+    assert rep["time"] == pytest.approx(t.sum())
+    assert set(rep["binds"]) <= {"feed", "acceleration", "lookahead", "rapid", "machine_velocity"}
+    assert sum(b["time"] for b in rep["binds"].values()) == pytest.approx(rep["time"])
