@@ -1,4 +1,5 @@
-"""The optional C kernels of toolpath.arclength and toolpath.certify (the rest is in pyproject.toml)."""
+"""The optional C kernels of toolpath.arclength, toolpath.certify and toolpath.motion.feed (the rest is
+in pyproject.toml)."""
 from setuptools import Extension, setup
 
 # sqrt without the errno branch, so that the node loops vectorize (GCC 12 ignores the file's own
@@ -7,4 +8,5 @@ ARC_FLAGS = ["-fno-math-errno"]
 
 setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True,
                              extra_compile_args=ARC_FLAGS),
-                   Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True)])
+                   Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True),
+                   Extension("toolpath._feedkernel", ["toolpath/_feedkernel.c"], optional=True)])

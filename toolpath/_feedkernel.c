@@ -1,0 +1,192 @@
+/* The backward and forward passes of the time-optimal feed profile (toolpath/motion/feed.py).
+
+   The path parameter is the curve's knot parameter σ (paper Eq. 1), the state at grid node k is
+   w_k = σ̇², and on every grid interval σ̈ = b is constant, so w is linear in σ there:
+   w(τ) = (1 − τ) x + τ y with x = w_k, y = w_{k+1}, b = (y − x) / 2H (H the interval's width in σ).
+
+   The interval's data (feed.py computes them) are the Bernstein coefficients, in the interval's own
+   parameter τ in [0, 1], of the curve's σ-derivatives: C'(σ) quadratic, Q0 Q1 Q2 per axis, and C''(σ)
+   linear, P0 P1 per axis. Then for every point of the interval, exactly (not only at the nodes):
+
+     acceleration   ẍᵢ = C''ᵢ w + C'ᵢ b,    a quadratic in τ with Bernstein coefficients
+                    g0 = P0 x + Q0 k (y − x),  g1 = (P1 x + P0 y)/2 + Q1 k (y − x),
+                    g2 = P1 y + Q2 k (y − x),  k = 1/2H;
+     speed²         ẋᵢ² = C'ᵢ² w and |ẋ|² = |C'|² w, of degree 5, with Bernstein coefficients
+                    e_j = ((5 − j) r_j x + j r_{j−1} y) / 5 from those r_j of C'ᵢ² (degree 4).
+
+   A polynomial lies within the hull of its Bernstein coefficients (they weigh the nonnegative Bernstein
+   basis, which sums to 1), so |g_j| <= amaxᵢ and e_j <= vmaxᵢ² (feed²) for all j make the limits hold
+   everywhere in the interval. All of these are linear in (x, y): each interval is a small polygon of
+   rows a x + b y <= 1 (normalized by the limit), convex and holding (0, 0).
+
+   Backward pass (controllable sets, as in TOPP-RA): c_N = 0 at an exact stop; c_k = the largest x for
+   which some y in [0, c_{k+1}] satisfies interval k's rows — a 2-variable LP, solved by Seidel's
+   incremental method. Since (0, 0) and (c_k, y*) are feasible, so is the segment between them: every
+   x in [0, c_k] can go on. Forward pass: from x = w_k the largest y <= c_{k+1} that the rows allow
+   (the greedy choice, which is time-optimal for the discretized problem).
+*/
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+
+#define TP_FEED_ABI 1
+#define MAXDIM 3
+#define MAXROWS (6 + 6 * MAXDIM)
+
+int64_t tp_feed_abi(void) { return TP_FEED_ABI; }
+
+/* Rows a[j] x + b[j] y <= 1 of one interval; returns their number. inv_a: 1/amax per axis (0: no
+   limit), inv_v2: 1/vmax² per axis (0: none), inv_f2: 1/feed². Speed rows first: their first row
+   bounds x, and their merge is the tightest bound of x alone. */
+static int interval_rows(int dim, const double *P, const double *Q, double H, const double *inv_a,
+                         const double *inv_v2, double inv_f2, double *a, double *b)
+{
+    /* r_j of C'ᵢ² (the product of two quadratics in Bernstein form), per source (axes, feed), merged
+       by the coefficient-wise maximum: with x, y >= 0 a row of larger coefficients implies the others. */
+    double R[5], F[5] = {0, 0, 0, 0, 0};
+    for (int j = 0; j < 5; j++) R[j] = -INFINITY;
+    for (int i = 0; i < dim; i++) {
+        double q0 = Q[i], q1 = Q[dim + i], q2 = Q[2 * dim + i];
+        double r[5] = {q0 * q0, q0 * q1, (q0 * q2 + 2.0 * q1 * q1) / 3.0, q1 * q2, q2 * q2};
+        for (int j = 0; j < 5; j++) {
+            F[j] += r[j];
+            if (inv_v2[i] > 0 && r[j] * inv_v2[i] > R[j]) R[j] = r[j] * inv_v2[i];
+        }
+    }
+    for (int j = 0; j < 5; j++)
+        if (F[j] * inv_f2 > R[j]) R[j] = F[j] * inv_f2;
+    int n = 0;
+    for (int j = 0; j <= 5; j++) {
+        double aj = j < 5 ? (5 - j) * R[j] / 5.0 : 0.0;
+        double bj = j > 0 ? j * R[j - 1] / 5.0 : 0.0;
+        if (aj > 0 || bj > 0) { a[n] = aj; b[n] = bj; n++; }
+    }
+    double k = 0.5 / H;
+    for (int i = 0; i < dim; i++) {
+        double s = inv_a[i];
+        if (!(s > 0)) continue;
+        double p0 = P[i], p1 = P[dim + i], q0 = Q[i], q1 = Q[dim + i], q2 = Q[2 * dim + i];
+        double ga[3] = {p0 - q0 * k, 0.5 * p1 - q1 * k, -q2 * k};
+        double gb[3] = {q0 * k, 0.5 * p0 + q1 * k, p1 + q2 * k};
+        for (int j = 0; j < 3; j++) {
+            a[n] = -ga[j] * s; b[n] = -gb[j] * s; n++;      /* decelerating side first: the backward */
+            a[n] = ga[j] * s; b[n] = gb[j] * s; n++;        /* pass is bound by it most often */
+        }
+    }
+    return n;
+}
+
+/* c t <= r narrows [lo, hi]. */
+static inline void clip(double *lo, double *hi, double c, double r)
+{
+    if (c > 0) { double t = r / c; if (t < *hi) *hi = t; }
+    else if (c < 0) { double t = r / c; if (t > *lo) *lo = t; }
+    else if (r < 0) { *lo = INFINITY; }
+}
+
+/* The feasible y of rows at a given x, within [0, Y]: [*ylo, *yhi]. */
+static void y_range(int n, const double *a, const double *b, double x, double Y, double *ylo, double *yhi)
+{
+    double lo = 0.0, hi = Y;
+    for (int j = 0; j < n; j++) clip(&lo, &hi, b[j], 1.0 - a[j] * x);
+    *ylo = lo; *yhi = hi;
+}
+
+/* max x over rows and 0 <= x <= X, 0 <= y <= Y by bisection: the fallback where Seidel's line solve
+   meets rounding at a degenerate vertex (x = 0 is always feasible). */
+static double lp_bisect(int n, const double *a, const double *b, double X, double Y)
+{
+    double lo = 0.0, hi = X, ylo, yhi;
+    y_range(n, a, b, hi, Y, &ylo, &yhi);
+    if (ylo <= yhi) return hi;
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; it++) {
+        double mid = 0.5 * (lo + hi);
+        y_range(n, a, b, mid, Y, &ylo, &yhi);
+        if (ylo <= yhi) lo = mid; else hi = mid;
+    }
+    return lo;
+}
+
+/* Seidel's incremental LP in 2 variables: maximize x (then y) subject to a[j] x + b[j] y <= 1 and the
+   box 0 <= x <= X, 0 <= y <= Y. The optimum of the first j rows is kept; a row it violates holds the
+   new optimum on its line, a 1-variable LP over the rows before it. */
+static double lp_max_x(int n, const double *a, const double *b, double X, double Y)
+{
+    double x = X, y = Y;
+    for (int j = 0; j < n; j++) {
+        if (a[j] * x + b[j] * y <= 1.0 + 1e-13) continue;
+        double nn = a[j] * a[j] + b[j] * b[j];
+        double px = a[j] / nn, py = b[j] / nn, dx = -b[j], dy = a[j];
+        double lo = -INFINITY, hi = INFINITY;
+        clip(&lo, &hi, -dx, px);
+        clip(&lo, &hi, dx, X - px);
+        clip(&lo, &hi, -dy, py);
+        clip(&lo, &hi, dy, Y - py);
+        for (int i = 0; i < j; i++) clip(&lo, &hi, a[i] * dx + b[i] * dy, 1.0 - a[i] * px - b[i] * py);
+        if (!(lo <= hi)) return lp_bisect(n, a, b, X, Y);
+        double t = (dx > 0 || (dx == 0 && dy > 0)) ? hi : lo;
+        x = px + t * dx;
+        y = py + t * dy;
+    }
+    if (!(x >= 0)) return 0.0;
+    return x < X ? x : X;
+}
+
+/* The LP's usual answer in one pass over the rows: at y = Y, x = the least bound of the rows with
+   a > 0 (capped by X). It is the optimum when that point satisfies every row and the bound that
+   binds does not grow as y falls (its b <= 0): x(y) = min over those rows is concave, so it cannot be
+   larger at any y < Y. Returns −1 where that does not hold (then Seidel's method decides). */
+static double fast_max_x(int n, const double *a, const double *b, double X, double Y)
+{
+    double x = X, bb = 0.0;
+    for (int j = 0; j < n; j++) {
+        if (a[j] > 0) {
+            double t = (1.0 - b[j] * Y) / a[j];
+            if (t < x) { x = t; bb = b[j]; }
+        }
+    }
+    if (!(x >= 0) || bb > 0) return -1.0;
+    for (int j = 0; j < n; j++)
+        if (a[j] <= 0 && a[j] * x + b[j] * Y > 1.0) return -1.0;
+    return x;
+}
+
+/* Both passes over n intervals (n + 1 nodes) of dimension dim <= 3.
+   P: n × 2 × dim, Q: n × 3 × dim, H: n; stop[k] != 0 where node k is an exact stop (w = 0; the first
+   and the last node always are). Out: w (n + 1) the chosen σ̇² at the nodes, c (n + 1) the backward
+   bounds. Returns 0, or −1 for a dimension out of range. */
+int64_t tp_feed_passes(int64_t n, int64_t dim, const double *P, const double *Q, const double *H,
+                       const double *inv_a, const double *inv_v2, double inv_f2, const uint8_t *stop,
+                       double *w, double *c)
+{
+    if (dim < 1 || dim > MAXDIM) return -1;
+    double a[MAXROWS], b[MAXROWS];
+    c[n] = 0.0;
+    for (int64_t k = n - 1; k >= 0; k--) {
+        if (k == 0 || stop[k]) { c[k] = 0.0; continue; }
+        int m = interval_rows((int)dim, P + 2 * dim * k, Q + 3 * dim * k, H[k], inv_a, inv_v2, inv_f2,
+                              a, b);
+        double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
+        double x = fast_max_x(m, a, b, X, c[k + 1]);
+        c[k] = x >= 0 ? x : lp_max_x(m, a, b, X, c[k + 1]);
+    }
+    w[0] = 0.0;
+    for (int64_t k = 0; k < n; k++) {
+        if (k + 1 == n || stop[k + 1]) { w[k + 1] = 0.0; continue; }
+        int m = interval_rows((int)dim, P + 2 * dim * k, Q + 3 * dim * k, H[k], inv_a, inv_v2, inv_f2,
+                              a, b);
+        double ylo, yhi;
+        y_range(m, a, b, w[k], c[k + 1], &ylo, &yhi);
+        w[k + 1] = yhi > 0 ? yhi : 0.0;
+    }
+    return 0;
+}
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_feedkernel",
+                                    "C passes of toolpath.motion.feed, called through ctypes.", -1, NULL};
+
+PyMODINIT_FUNC PyInit__feedkernel(void)
+{
+    return PyModule_Create(&module);
+}

@@ -1,0 +1,424 @@
+"""The time-optimal feed profile along the certified curve (issue 22, part 2).
+
+The tool follows the certified curve ``C`` (paper Eq. 2) and should get to the end as soon as the machine
+allows: path speed at most ``feed``, every axis' speed at most ``vmax[i]``, every axis' acceleration —
+tangential and centripetal alike — within ``±amax[i]``, and an exact stop (speed 0) at every piece's ends
+(the corners the certificate split the path at). This is the TOPP problem (time-optimal path
+parameterization) and is solved as TOPP-RA does — controllable sets backward, the greedy choice forward —
+with one difference that makes the limits hold *everywhere on the curve*, not only at grid points.
+
+**The path parameter.** The profile is planned in the curve's own knot parameter σ (Eq. 1: the segment
+``i`` spans ``[kᵢ, kᵢ + aᵢ]`` of σ, local ``t = (σ − kᵢ)/aᵢ``), which is C¹ along a piece, so
+``w = σ̇²`` is continuous. In σ the derivatives of the curve are polynomials — C'(σ) quadratic, C''(σ)
+linear on each segment — where in arc length s they are rational (``x'(s) = C'/|C'|``). With
+
+    ẋ = C'(σ) σ̇,    ẍ = C''(σ) σ̇² + C'(σ) σ̈,
+
+and ``σ̈ = b`` constant on each grid interval (so ``w`` is linear in σ there), every axis' acceleration
+on an interval is *exactly* a quadratic polynomial of the interval's parameter τ ∈ [0, 1], and every
+axis' squared speed (and the squared path speed) exactly one of degree 5, with coefficients linear in
+the two nodes' ``w``. The speed ``|ẋ|`` is the speed along the curve's exact arc length; the arc length
+s itself (:class:`~toolpath.arclength.ArcLength`) is needed only to state the profile as ``t(s)``,
+``v(s)``.
+
+**Why the limits hold between grid points.** A polynomial on [0, 1] written in the Bernstein basis lies
+within the range of its coefficients (the basis is nonnegative and sums to 1: the convex hull property
+the paper's Theorems use for the curve itself). The passes (``toolpath/_feedkernel.c``) require every
+Bernstein coefficient of every axis' acceleration to be within ``±amax`` and every coefficient of the
+squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point of every interval, for the
+very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion). The hull
+overestimates a polynomial's range by O(h²) on an interval of width h, so the profile converges to the
+continuous optimum as the grid is refined; ``per_segment`` intervals per Catmull-Rom segment (default 8)
+cost well under 1 % of the duration (measured: ``benchmarks/motion_topp.py``).
+
+Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+
+import numpy as np
+
+from toolpath import compiled
+from toolpath.curve import Curve, join_pieces
+
+ABI = 1                                  # tp_feed_abi() of toolpath/_feedkernel.c
+MAX_DIM = 3
+#: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
+PER_SEGMENT = 8
+
+_LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed passes")
+if _LIB is not None:
+    _P = ctypes.c_void_p
+    _LIB.tp_feed_passes.restype = ctypes.c_int64
+    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, _P, ctypes.c_double,
+                                    _P, _P, _P]
+
+
+def kernel_available() -> bool:
+    return _LIB is not None
+
+
+# --- the grid ---------------------------------------------------------------------------------------
+def _parts(curves) -> list[Curve]:
+    """The path as few Curves as possible (pieces that join become one Curve with breaks)."""
+    from toolpath.path import Path
+    if isinstance(curves, Path):
+        return [curves.curve()]
+    if isinstance(curves, Curve):
+        return [curves]
+    curves = [c.curve() if isinstance(c, Path) else c for c in curves]
+    if not curves:
+        raise ValueError("the path has no pieces")
+    joined = join_pieces(curves) if len(curves) > 1 else curves[0]
+    return [joined] if joined is not None else curves
+
+
+class _Grid:
+    """The intervals of all parts: per interval its part, segment, local t range [t0, t0 + 1/K], the
+    segment's span a (σ = k_seg + a·t) and width H = a/K in σ; the Bernstein coefficients of C'(σ) (Q,
+    n × 3 × d) and C''(σ) (P, n × 2 × d); ``stop`` per node (the ends of every piece)."""
+
+    def __init__(self, parts: list[Curve], K: int):
+        self.K = K
+        self.parts = parts
+        sizes = [c.n_segments * K for c in parts]
+        self.base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)   # first interval of a part
+        n = int(self.base[-1])
+        dim = parts[0].dim
+        self.part = np.repeat(np.arange(len(parts)), sizes)
+        self.j = np.tile(np.arange(K), n // K)
+        P = np.empty((n, 2, dim))
+        Q = np.empty((n, 3, dim))
+        span = np.empty(n)
+        seg_all = np.empty(n, dtype=np.intp)
+        stop = np.zeros(n + 1, dtype=np.uint8)
+        tk = np.arange(K + 1) / K                                   # the nodes of a segment in t
+        for p, c in enumerate(parts):
+            m = c.n_segments
+            lo, hi = self.base[p], self.base[p + 1]
+            _, c1, c2, c3 = c.coef(0, m)
+            a = c.spans[:m]
+            ia = (1.0 / a)[:, None, None]
+            t = tk[None, :, None]
+            # C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² at the K + 1 nodes of every segment: (m, K+1, d).
+            d1 = ((3.0 * c3[:, None] * t + 2.0 * c2[:, None]) * t + c1[:, None]) * ia
+            d2 = (6.0 * c3[:, None] * t + 2.0 * c2[:, None]) * (ia * ia)
+            q = Q[lo:hi].reshape(m, K, 3, dim)
+            pp = P[lo:hi].reshape(m, K, 2, dim)
+            q[:, :, 0], q[:, :, 2] = d1[:, :-1], d1[:, 1:]
+            pp[:, :, 0], pp[:, :, 1] = d2[:, :-1], d2[:, 1:]
+            # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start (H = a/K).
+            q[:, :, 1] = d1[:, :-1] + (0.5 / K) * a[:, None, None] * d2[:, :-1]
+            span[lo:hi] = np.repeat(a, K)
+            seg_all[lo:hi] = np.repeat(np.arange(m), K)
+            # Exact stops: both ends of the part and every break inside it.
+            stop[lo] = stop[hi] = 1
+            stop[lo + np.asarray(c.breaks, dtype=np.intp) * K] = 1
+        self.seg = seg_all
+        self.P, self.Q, self.span, self.stop = P, Q, span, stop
+        self.H = span / K
+        self.t0 = self.j / K
+
+
+# --- the passes -------------------------------------------------------------------------------------
+def _limits(dim: int, feed, vmax, amax):
+    def per_axis(value, name):
+        v = np.broadcast_to(np.asarray(value, dtype=float), (dim,)) if np.ndim(value) == 0 else \
+            np.asarray(value, dtype=float)
+        if v.shape != (dim,):
+            raise ValueError(f"{name} needs one value per axis ({dim}), got {np.shape(value)}")
+        if not (v > 0).all() or np.isnan(v).any():
+            raise ValueError(f"{name} must be positive (inf for no limit), got {v.tolist()}")
+        return v
+    vmax, amax = per_axis(vmax, "vmax"), per_axis(amax, "amax")
+    feed = float(feed)
+    if not (feed > 0 and np.isfinite(feed)):
+        raise ValueError(f"feed must be a positive finite speed, got {feed}")
+    return feed, vmax, amax
+
+
+def _rows(P, Q, H, inv_a, inv_v2, inv_f2):
+    """The rows a x + b y <= 1 of one interval (the Python form of ``interval_rows`` in the C file)."""
+    r = np.stack([Q[0] ** 2, Q[0] * Q[1], (Q[0] * Q[2] + 2 * Q[1] ** 2) / 3, Q[1] * Q[2], Q[2] ** 2])
+    R = r.sum(axis=1) * inv_f2
+    with np.errstate(invalid="ignore"):
+        axes = np.where(inv_v2 > 0, r * inv_v2, -np.inf)
+    R = np.maximum(R, axes.max(axis=1))
+    a = [(5 - j) * R[j] / 5 if j < 5 else 0.0 for j in range(6)]
+    b = [j * R[j - 1] / 5 if j > 0 else 0.0 for j in range(6)]
+    A, B = [], []
+    for aj, bj in zip(a, b):
+        if aj > 0 or bj > 0:
+            A.append(aj)
+            B.append(bj)
+    k = 0.5 / H
+    for i in range(len(inv_a)):
+        s = inv_a[i]
+        if not s > 0:
+            continue
+        p0, p1, q0, q1, q2 = P[0, i], P[1, i], Q[0, i], Q[1, i], Q[2, i]
+        ga = (p0 - q0 * k, 0.5 * p1 - q1 * k, -q2 * k)
+        gb = (q0 * k, 0.5 * p0 + q1 * k, p1 + q2 * k)
+        for x, y in zip(ga, gb):
+            A += [-x * s, x * s]
+            B += [-y * s, y * s]
+    return A, B
+
+
+def _y_range(A, B, x, Y):
+    lo, hi = 0.0, Y
+    for a, b in zip(A, B):
+        r = 1.0 - a * x
+        if b > 0:
+            hi = min(hi, r / b)
+        elif b < 0:
+            lo = max(lo, r / b)
+        elif r < 0:
+            lo = np.inf
+    return lo, hi
+
+
+def _lp_max_x(A, B, X, Y):
+    """Largest x with some y in [0, Y] (x <= X) on all rows: by bisection on x (the Python form; the C
+    file solves the same LP by Seidel's method)."""
+    lo, hi = 0.0, X
+    ylo, yhi = _y_range(A, B, hi, Y)
+    if ylo <= yhi:
+        return hi
+    for _ in range(200):
+        if hi - lo <= 1e-15 * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        ylo, yhi = _y_range(A, B, mid, Y)
+        lo, hi = (mid, hi) if ylo <= yhi else (lo, mid)
+    return lo
+
+
+def _passes_python(g: _Grid, inv_a, inv_v2, inv_f2) -> np.ndarray:
+    n = len(g.H)
+    c = np.zeros(n + 1)
+    rows = [None] * n
+    for k in range(n - 1, 0, -1):
+        if g.stop[k]:
+            continue
+        rows[k] = A, B = _rows(g.P[k], g.Q[k], g.H[k], inv_a, inv_v2, inv_f2)
+        c[k] = _lp_max_x(A, B, 1.0 / A[0] if A[0] > 0 else np.inf, c[k + 1])
+    w = np.zeros(n + 1)
+    for k in range(n):
+        if k + 1 == n or g.stop[k + 1]:
+            continue
+        A, B = rows[k] if rows[k] is not None else _rows(g.P[k], g.Q[k], g.H[k], inv_a, inv_v2, inv_f2)
+        w[k + 1] = max(_y_range(A, B, w[k], c[k + 1])[1], 0.0)
+    return w
+
+
+def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None) -> np.ndarray:
+    inv_a = np.ascontiguousarray(1.0 / amax)
+    inv_v2 = np.ascontiguousarray(1.0 / vmax ** 2)
+    inv_f2 = 1.0 / feed ** 2
+    if use_kernel is None:
+        use_kernel = _LIB is not None
+    if not use_kernel:
+        return _passes_python(g, inv_a, inv_v2, inv_f2)
+    n, dim = len(g.H), g.P.shape[2]
+    P, Q, H = (np.ascontiguousarray(x, dtype=float) for x in (g.P, g.Q, g.H))
+    stop = np.ascontiguousarray(g.stop, dtype=np.uint8)
+    w, c = np.empty(n + 1), np.empty(n + 1)
+    rc = _LIB.tp_feed_passes(n, dim, P.ctypes.data, Q.ctypes.data, H.ctypes.data, inv_a.ctypes.data,
+                             inv_v2.ctypes.data, inv_f2, stop.ctypes.data, w.ctypes.data, c.ctypes.data)
+    if rc != 0:
+        raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes, not {dim}")
+    return w
+
+
+# --- the profile ------------------------------------------------------------------------------------
+class Profile:
+    """A time-optimal feed profile: the motion along the curve, node by node of its grid.
+
+    ``duration`` (s); ``times`` (s) and ``w`` (σ̇²) at the grid nodes; :meth:`evaluate` positions,
+    velocities and accelerations at any times; :meth:`time_at` and :meth:`speed_at` the time and the
+    path speed at arc lengths s; ``s`` the arc length at the nodes, ``speeds`` the path speed there.
+    On interval k (σ from σ_k to σ_k + H_k): σ̇(τ) = √w_k + b_k τ, σ(τ) = σ_k + √w_k τ + b_k τ²/2 with
+    b_k = (w_{k+1} − w_k)/(2H_k), reached in 2H_k/(√w_k + √w_{k+1}) seconds.
+    """
+
+    def __init__(self, grid: _Grid, w: np.ndarray, feed: float, vmax: np.ndarray, amax: np.ndarray):
+        self._g = grid
+        self.w = w
+        self.feed, self.vmax, self.amax = feed, vmax, amax
+        sd = np.sqrt(w)
+        self._sd = sd
+        self._b = (w[1:] - w[:-1]) / (2.0 * grid.H)
+        with np.errstate(divide="ignore"):
+            dt = 2.0 * grid.H / (sd[:-1] + sd[1:])
+        if not np.isfinite(dt).all():
+            raise ValueError("no motion along the path satisfies these limits (a grid interval "
+                             "would take forever)")
+        self._dt = dt
+        self.times = np.concatenate([[0.0], np.cumsum(dt)])
+        self.duration = float(self.times[-1])
+        self.dim = grid.parts[0].dim
+
+    @property
+    def n_intervals(self) -> int:
+        return len(self._dt)
+
+    def _at(self, k: np.ndarray, dsig: np.ndarray, sd: np.ndarray, b: np.ndarray):
+        """Position, velocity, acceleration at σ = σ_k + dsig on interval k with σ̇ = sd, σ̈ = b."""
+        g = self._g
+        pos = np.empty((len(k), self.dim))
+        vel = np.empty_like(pos)
+        acc = np.empty_like(pos)
+        for p in np.unique(g.part[k]) if len(g.parts) > 1 else [0]:
+            sel = slice(None) if len(g.parts) == 1 else g.part[k] == p
+            kk = k[sel]
+            c = g.parts[p]
+            seg, a = g.seg[kk], g.span[kk]
+            t = np.minimum(g.t0[kk] + dsig[sel] / a, (g.j[kk] + 1) / g.K)
+            pos[sel] = c.segment_eval(seg, t)
+            d1 = c.segment_eval(seg, t, 1) / a[:, None]
+            d2 = c.segment_eval(seg, t, 2) / (a * a)[:, None]
+            vel[sel] = d1 * sd[sel, None]
+            acc[sel] = d2 * (sd[sel] ** 2)[:, None] + d1 * b[sel, None]
+        return pos, vel, acc
+
+    def interval_at_time(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.n_intervals - 1)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities and accelerations (each (len(t), d)) at times ``t`` in [0, duration]."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        k = self.interval_at_time(t)
+        tau = np.minimum(t - self.times[k], self._dt[k])
+        b = self._b[k]
+        sd = np.maximum(self._sd[k] + b * tau, 0.0)
+        dsig = np.clip(self._sd[k] * tau + 0.5 * b * tau * tau, 0.0, self._g.H[k])
+        return self._at(k, dsig, sd, b)
+
+    @functools.cached_property
+    def _arcs(self):
+        from toolpath.arclength import ArcLength
+        return [ArcLength(c) for c in self._g.parts]
+
+    @functools.cached_property
+    def s(self) -> np.ndarray:
+        """Arc length at every grid node (exact segment lengths from ArcLength, split inside a segment
+        by a 10-point Gauss–Legendre rule on each interval, scaled to the segment's length)."""
+        g = self._g
+        x, wts = np.polynomial.legendre.leggauss(10)
+        x, wts = 0.5 * (x + 1.0), 0.5 * wts
+        out = np.empty(len(g.H) + 1)
+        start = 0.0
+        for p, (c, arc) in enumerate(zip(g.parts, self._arcs)):
+            sl = slice(g.base[p], g.base[p + 1])
+            seg = g.seg[sl]
+            t = g.t0[sl][:, None] + x[None, :] / g.K
+            speed = np.linalg.norm(c.segment_eval(seg[:, None], t, 1), axis=-1)
+            piece = (speed * wts).sum(axis=1) / g.K
+            per_seg = piece.reshape(-1, g.K)
+            per_seg *= (arc.segment_lengths / np.where(per_seg.sum(axis=1) > 0, per_seg.sum(axis=1),
+                                                       1.0))[:, None]
+            cum = np.concatenate([[0.0], np.cumsum(per_seg.ravel())]) + start
+            out[g.base[p]:g.base[p + 1] + 1] = cum
+            out[g.base[p]] = start
+            start = cum[-1]
+        return out
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    @property
+    def speeds(self) -> np.ndarray:
+        """Path speed |ẋ| at every grid node (at a segment joint, from the interval after it)."""
+        g = self._g
+        out = np.zeros(len(self.w))
+        for p, c in enumerate(g.parts):
+            sl = slice(g.base[p], g.base[p + 1])
+            d = np.linalg.norm(g.Q[sl, 0], axis=1)
+            out[g.base[p]:g.base[p + 1]] = d * self._sd[g.base[p]:g.base[p + 1]]
+        return out
+
+    def _locate(self, s):
+        """Arc lengths → (interval, dsig within it)."""
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
+        g = self._g
+        k = np.empty(len(s), dtype=np.intp)
+        dsig = np.empty(len(s))
+        starts = self.s[g.base]
+        which = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(g.parts) - 1)
+        for p, arc in enumerate(self._arcs):
+            sel = which == p
+            if not sel.any():
+                continue
+            seg, t = arc.locate(np.minimum(s[sel] - starts[p], arc.total))
+            j = np.clip(np.floor(t * g.K).astype(np.intp), 0, g.K - 1)
+            kk = g.base[p] + seg * g.K + j
+            k[sel] = kk
+            dsig[sel] = np.clip((t - g.t0[kk]) * g.span[kk], 0.0, g.H[kk])
+        return k, dsig
+
+    def time_at(self, s) -> np.ndarray:
+        """t(s): the time at which the tool passes arc length s."""
+        k, dsig = self._locate(s)
+        sd0, b = self._sd[k], self._b[k]
+        root = np.sqrt(np.maximum(sd0 * sd0 + 2.0 * b * dsig, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.where(dsig > 0, 2.0 * dsig / (sd0 + root), 0.0)   # the stable root of σ(τ) = dsig
+        return self.times[k] + np.minimum(tau, self._dt[k])
+
+    def speed_at(self, s) -> np.ndarray:
+        """v(s): the path speed |ẋ| at arc length s."""
+        k, dsig = self._locate(s)
+        sd = np.sqrt(np.maximum(self.w[k] + 2.0 * self._b[k] * dsig, 0.0))
+        _, vel, _ = self._at(k, dsig, sd, self._b[k])
+        return np.linalg.norm(vel, axis=1)
+
+
+def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int = PER_SEGMENT,
+                 use_kernel: bool | None = None) -> Profile:
+    """The time-optimal feed profile along a certified path.
+
+    Parameters
+    ----------
+    curves : a :class:`~toolpath.curve.Curve` (its breaks are exact stops), a
+        :class:`~toolpath.path.Path`, or a list of Curves (the certificate's ``pieces``), each piece
+        starting and ending at rest.
+    feed : the path speed limit (units/s).
+    vmax, amax : per-axis velocity (units/s) and acceleration (units/s²) limits, one value per axis
+        (or one for all); ``inf`` for no limit.
+    jerk : not supported (must be None): the profile's acceleration steps at grid nodes.
+    per_segment : grid intervals per Catmull-Rom segment (>= 2).
+
+    Returns
+    -------
+    Profile : its ``duration`` is the shortest time over the grid's motions (σ̈ piecewise constant)
+        within all the limits, which hold at every point of the curve (module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from toolpath import Curve
+    >>> line = Curve(np.array([[0.0, 0.0], [10.0, 0.0]]))
+    >>> round(feed_profile(line, feed=5.0, vmax=[10, 10], amax=[10, 10]).duration, 6)
+    2.5
+    """
+    if jerk is not None:
+        raise ValueError("jerk limits are not supported by the feed profile (its acceleration steps)")
+    parts = _parts(curves)
+    dim = parts[0].dim
+    if any(c.dim != dim for c in parts):
+        raise ValueError("all pieces must have the same dimension")
+    if not 1 <= dim <= MAX_DIM:
+        raise ValueError(f"the feed profile takes paths of 1 to {MAX_DIM} axes, not {dim}")
+    per_segment = int(per_segment)
+    if per_segment < 2:
+        raise ValueError("per_segment must be at least 2 (a piece must not be a single interval)")
+    feed, vmax, amax = _limits(dim, feed, vmax, amax)
+    grid = _Grid(parts, per_segment)
+    w = _passes(grid, feed, vmax, amax, use_kernel)
+    return Profile(grid, w, feed, vmax, amax)
