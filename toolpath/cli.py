@@ -16,9 +16,10 @@ from toolpath.errors import NotCertifiedError, ToolpathError, UsageError
 from toolpath.gcode.cli_glue import gcode_options
 from toolpath.io import INPUT_FORMATS, read_waypoints
 from toolpath.io.output import atomic_output
+from toolpath.motion.cli_trajectory import smooth_trajectory, trajectory_options
 from toolpath.waypoints import DEFAULT_MERGE_TOL
 
-OUTPUT_FORMATS = ("csv", "json", "svg", "bezier", "gcode")
+OUTPUT_FORMATS = ("csv", "json", "svg", "bezier", "gcode", "trajectory")
 OUTPUT_BY_EXTENSION = {".csv": "csv", ".txt": "csv", ".json": "json", ".svg": "svg",
                        ".nc": "gcode", ".ngc": "gcode", ".gcode": "gcode", ".tap": "gcode"}
 
@@ -171,10 +172,11 @@ def cli():
               help="Write the certification report (the keys of `check --json`) to FILE, atomically.")
 @gcode_options
 @clearance_options
+@trajectory_options
 @click.pass_context
 def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol, quiet, count, step,
            tolerance, time_column, rate, decimals, corners, overlaps, report_path, gcode, obstacles,
-           clearance):
+           clearance, motion):
     """Smooth INPUT into a curve and write it as a polyline or as Bézier segments."""
     if sum(x is not None for x in (count, step, tolerance)) > 1:
         raise UsageError("--count, --step and --tolerance exclude each other")
@@ -182,6 +184,13 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         raise UsageError(f"--step must be a positive number, got {step}")
     if tolerance is not None and not (tolerance > 0 and tolerance < float("inf")):
         raise UsageError(f"--tolerance must be a positive number, got {tolerance}")
+    if to == "trajectory":                       # the time-optimal motion (toolpath.motion)
+        smooth_trajectory(lambda: load(ctx, input, input_format, columns, alpha, closed, merge_tol),
+                          lambda message: warn(ctx, message), output, motion["machine"], rate, decimals,
+                          corners, overlaps, report_path, gcode, *load_clearance(obstacles, clearance),
+                          conflicts=[n for n, v in (("--count", count), ("--step", step), ("--tolerance",
+                                     tolerance), ("--time-column", time_column)) if v is not None])
+        return
     if time_column is not None or rate is not None:
         from toolpath.keyframes import smooth_timed
         timed_fmt = to or (OUTPUT_BY_EXTENSION.get(os.path.splitext(output)[1].lower())
