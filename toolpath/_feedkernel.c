@@ -4,7 +4,7 @@
    w_k = σ̇², and on every grid interval σ̈ = b is constant, so w is linear in σ there:
    w(τ) = (1 − τ) x + τ y with x = w_k, y = w_{k+1}, b = (y − x) / 2H (H the interval's width in σ).
 
-   The interval's data (feed.py computes them) are the Bernstein coefficients, in the interval's own
+   The interval's data (interval_data below) are the Bernstein coefficients, in the interval's own
    parameter τ in [0, 1], of the curve's σ-derivatives: C'(σ) quadratic, Q0 Q1 Q2 per axis, and C''(σ)
    linear, P0 P1 per axis. Then for every point of the interval, exactly (not only at the nodes):
 
@@ -30,7 +30,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define TP_FEED_ABI 1
+#define TP_FEED_ABI 2
 #define MAXDIM 3
 #define MAXROWS (6 + 6 * MAXDIM)
 
@@ -152,32 +152,56 @@ static double fast_max_x(int n, const double *a, const double *b, double X, doub
     return x;
 }
 
-/* Both passes over n intervals (n + 1 nodes) of dimension dim <= 3.
-   P: n × 2 × dim, Q: n × 3 × dim, H: n; stop[k] != 0 where node k is an exact stop (w = 0; the first
-   and the last node always are). Out: w (n + 1) the chosen σ̇² at the nodes, c (n + 1) the backward
-   bounds. Returns 0, or −1 for a dimension out of range. */
-int64_t tp_feed_passes(int64_t n, int64_t dim, const double *P, const double *Q, const double *H,
+/* The Bernstein data of interval j of segment i (K intervals per segment, uniform in its t), from the
+   segment's power basis c1, c2, c3 (dim each; C'(t) = c1 + 2 c2 t + 3 c3 t², C''(t) = 2 c2 + 6 c3 t)
+   and its span a: C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² (σ = knot + a t, Eq. 1). */
+static double interval_data(int dim, const double *c1, const double *c2, const double *c3, double a,
+                            int64_t j, int64_t K, double *P, double *Q)
+{
+    double t0 = (double)j / (double)K, t1 = (double)(j + 1) / (double)K, ia = 1.0 / a, H = a / (double)K;
+    for (int i = 0; i < dim; i++) {
+        double q0 = (c1[i] + t0 * (2.0 * c2[i] + 3.0 * c3[i] * t0)) * ia;
+        double q2 = (c1[i] + t1 * (2.0 * c2[i] + 3.0 * c3[i] * t1)) * ia;
+        double p0 = (2.0 * c2[i] + 6.0 * c3[i] * t0) * ia * ia;
+        double p1 = (2.0 * c2[i] + 6.0 * c3[i] * t1) * ia * ia;
+        Q[i] = q0; Q[dim + i] = q0 + 0.5 * H * p0; Q[2 * dim + i] = q2;   /* Q1 = Q0 + (H/2) dQ/dσ */
+        P[i] = p0; P[dim + i] = p1;
+    }
+    return H;
+}
+
+/* Both passes over the m·K intervals (m·K + 1 nodes) of one part of dimension dim <= 3: its segments'
+   power bases coef (4 × m × dim, C-contiguous; c0 unused) and spans (m), K intervals per segment;
+   stop[i] != 0 where segment i starts at an exact stop (a break; the part's two ends always are).
+   Out: w (m·K + 1) the chosen σ̇² at the nodes, c (m·K + 1) the backward bounds. Returns 0, or −1 for a
+   dimension out of range. Rows are rebuilt in the forward pass: storing them would take 48 doubles per
+   interval, and building them costs less than reading that back. */
+int64_t tp_feed_passes(int64_t m, int64_t dim, const double *coef, const double *span, int64_t K,
                        const double *inv_a, const double *inv_v2, double inv_f2, const uint8_t *stop,
                        double *w, double *c)
 {
-    if (dim < 1 || dim > MAXDIM) return -1;
-    double a[MAXROWS], b[MAXROWS];
+    if (dim < 1 || dim > MAXDIM || K < 1) return -1;
+    double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM];
+    const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
+    int64_t n = m * K;
     c[n] = 0.0;
     for (int64_t k = n - 1; k >= 0; k--) {
-        if (k == 0 || stop[k]) { c[k] = 0.0; continue; }
-        int m = interval_rows((int)dim, P + 2 * dim * k, Q + 3 * dim * k, H[k], inv_a, inv_v2, inv_f2,
-                              a, b);
+        int64_t i = k / K, j = k % K;
+        if (k == 0 || (j == 0 && stop[i])) { c[k] = 0.0; continue; }
+        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], j, K, P, Q);
+        int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
         double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
-        double x = fast_max_x(m, a, b, X, c[k + 1]);
-        c[k] = x >= 0 ? x : lp_max_x(m, a, b, X, c[k + 1]);
+        double x = fast_max_x(r, a, b, X, c[k + 1]);
+        c[k] = x >= 0 ? x : lp_max_x(r, a, b, X, c[k + 1]);
     }
     w[0] = 0.0;
     for (int64_t k = 0; k < n; k++) {
-        if (k + 1 == n || stop[k + 1]) { w[k + 1] = 0.0; continue; }
-        int m = interval_rows((int)dim, P + 2 * dim * k, Q + 3 * dim * k, H[k], inv_a, inv_v2, inv_f2,
-                              a, b);
+        int64_t i = k / K, j = k % K;
+        if (k + 1 == n || (j == K - 1 && stop[i + 1])) { w[k + 1] = 0.0; continue; }
+        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], j, K, P, Q);
+        int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
         double ylo, yhi;
-        y_range(m, a, b, w[k], c[k + 1], &ylo, &yhi);
+        y_range(r, a, b, w[k], c[k + 1], &ylo, &yhi);
         w[k + 1] = yhi > 0 ? yhi : 0.0;
     }
     return 0;

@@ -44,7 +44,7 @@ import numpy as np
 from toolpath import compiled
 from toolpath.curve import Curve, join_pieces
 
-ABI = 1                                  # tp_feed_abi() of toolpath/_feedkernel.c
+ABI = 2                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
 #: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
 PER_SEGMENT = 8
@@ -53,8 +53,8 @@ _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed pass
 if _LIB is not None:
     _P = ctypes.c_void_p
     _LIB.tp_feed_passes.restype = ctypes.c_int64
-    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, _P, ctypes.c_double,
-                                    _P, _P, _P]
+    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, _P, _P, ctypes.c_int64, _P, _P,
+                                    ctypes.c_double, _P, _P, _P]
 
 
 def kernel_available() -> bool:
@@ -77,50 +77,47 @@ def _parts(curves) -> list[Curve]:
 
 
 class _Grid:
-    """The intervals of all parts: per interval its part, segment, local t range [t0, t0 + 1/K], the
-    segment's span a (σ = k_seg + a·t) and width H = a/K in σ; the Bernstein coefficients of C'(σ) (Q,
-    n × 3 × d) and C''(σ) (P, n × 2 × d); ``stop`` per node (the ends of every piece)."""
+    """The intervals of all parts, K per segment, uniform in the segment's t: per interval its part,
+    segment, j (t from j/K to (j + 1)/K), the segment's span a (σ = knot + a·t) and width H = a/K in σ;
+    ``base`` the first interval of every part; ``stop`` per node (the ends of every piece)."""
 
     def __init__(self, parts: list[Curve], K: int):
         self.K = K
         self.parts = parts
         sizes = [c.n_segments * K for c in parts]
-        self.base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)   # first interval of a part
+        self.base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
         n = int(self.base[-1])
-        dim = parts[0].dim
         self.part = np.repeat(np.arange(len(parts)), sizes)
         self.j = np.tile(np.arange(K), n // K)
-        P = np.empty((n, 2, dim))
-        Q = np.empty((n, 3, dim))
-        span = np.empty(n)
-        seg_all = np.empty(n, dtype=np.intp)
-        stop = np.zeros(n + 1, dtype=np.uint8)
-        tk = np.arange(K + 1) / K                                   # the nodes of a segment in t
-        for p, c in enumerate(parts):
-            m = c.n_segments
-            lo, hi = self.base[p], self.base[p + 1]
-            _, c1, c2, c3 = c.coef(0, m)
-            a = c.spans[:m]
-            ia = (1.0 / a)[:, None, None]
-            t = tk[None, :, None]
-            # C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² at the K + 1 nodes of every segment: (m, K+1, d).
-            d1 = ((3.0 * c3[:, None] * t + 2.0 * c2[:, None]) * t + c1[:, None]) * ia
-            d2 = (6.0 * c3[:, None] * t + 2.0 * c2[:, None]) * (ia * ia)
-            q = Q[lo:hi].reshape(m, K, 3, dim)
-            pp = P[lo:hi].reshape(m, K, 2, dim)
-            q[:, :, 0], q[:, :, 2] = d1[:, :-1], d1[:, 1:]
-            pp[:, :, 0], pp[:, :, 1] = d2[:, :-1], d2[:, 1:]
-            # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start (H = a/K).
-            q[:, :, 1] = d1[:, :-1] + (0.5 / K) * a[:, None, None] * d2[:, :-1]
-            span[lo:hi] = np.repeat(a, K)
-            seg_all[lo:hi] = np.repeat(np.arange(m), K)
-            # Exact stops: both ends of the part and every break inside it.
-            stop[lo] = stop[hi] = 1
-            stop[lo + np.asarray(c.breaks, dtype=np.intp) * K] = 1
-        self.seg = seg_all
-        self.P, self.Q, self.span, self.stop = P, Q, span, stop
-        self.H = span / K
+        self.seg = np.concatenate([np.repeat(np.arange(c.n_segments), K) for c in parts])
+        self.span = np.concatenate([np.repeat(c.spans, K) for c in parts])
+        self.H = self.span / K
         self.t0 = self.j / K
+        stop = np.zeros(n + 1, dtype=np.uint8)
+        for p, c in enumerate(parts):               # both ends of a part and every break inside it
+            stop[self.base[p]] = stop[self.base[p + 1]] = 1
+            stop[self.base[p] + np.asarray(c.breaks, dtype=np.intp) * K] = 1
+        self.stop = stop
+
+    def bernstein(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        """The Bernstein coefficients of C''(σ) (P, n × 2 × d) and C'(σ) (Q, n × 3 × d) on every
+        interval of part p (the numpy form of ``interval_data`` in the C file)."""
+        c, K = self.parts[p], self.K
+        m, dim = c.n_segments, c.dim
+        _, c1, c2, c3 = c.coef(0, m)
+        a = c.spans[:m]
+        ia = (1.0 / a)[:, None, None]
+        t = (np.arange(K + 1) / K)[None, :, None]
+        # C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² at the K + 1 nodes of every segment: (m, K+1, d).
+        d1 = ((3.0 * c3[:, None] * t + 2.0 * c2[:, None]) * t + c1[:, None]) * ia
+        d2 = (6.0 * c3[:, None] * t + 2.0 * c2[:, None]) * (ia * ia)
+        Q = np.empty((m, K, 3, dim))
+        P = np.empty((m, K, 2, dim))
+        Q[:, :, 0], Q[:, :, 2] = d1[:, :-1], d1[:, 1:]
+        P[:, :, 0], P[:, :, 1] = d2[:, :-1], d2[:, 1:]
+        # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start (H = a/K).
+        Q[:, :, 1] = d1[:, :-1] + (0.5 / K) * a[:, None, None] * d2[:, :-1]
+        return P.reshape(m * K, 2, dim), Q.reshape(m * K, 3, dim)
 
 
 # --- the passes -------------------------------------------------------------------------------------
@@ -197,40 +194,53 @@ def _lp_max_x(A, B, X, Y):
     return lo
 
 
-def _passes_python(g: _Grid, inv_a, inv_v2, inv_f2) -> np.ndarray:
-    n = len(g.H)
+def _passes_python(g: _Grid, p: int, inv_a, inv_v2, inv_f2) -> np.ndarray:
+    P, Q = g.bernstein(p)
+    lo = g.base[p]
+    H, stop = g.H[lo:g.base[p + 1]], g.stop[lo:g.base[p + 1] + 1]
+    n = len(H)
     c = np.zeros(n + 1)
     rows = [None] * n
     for k in range(n - 1, 0, -1):
-        if g.stop[k]:
+        if stop[k]:
             continue
-        rows[k] = A, B = _rows(g.P[k], g.Q[k], g.H[k], inv_a, inv_v2, inv_f2)
+        rows[k] = A, B = _rows(P[k], Q[k], H[k], inv_a, inv_v2, inv_f2)
         c[k] = _lp_max_x(A, B, 1.0 / A[0] if A[0] > 0 else np.inf, c[k + 1])
     w = np.zeros(n + 1)
     for k in range(n):
-        if k + 1 == n or g.stop[k + 1]:
+        if k + 1 == n or stop[k + 1]:
             continue
-        A, B = rows[k] if rows[k] is not None else _rows(g.P[k], g.Q[k], g.H[k], inv_a, inv_v2, inv_f2)
+        A, B = rows[k] if rows[k] is not None else _rows(P[k], Q[k], H[k], inv_a, inv_v2, inv_f2)
         w[k + 1] = max(_y_range(A, B, w[k], c[k + 1])[1], 0.0)
     return w
 
 
 def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None) -> np.ndarray:
+    """σ̇² at every node of the grid: each part's passes (parts meet at exact stops)."""
     inv_a = np.ascontiguousarray(1.0 / amax)
     inv_v2 = np.ascontiguousarray(1.0 / vmax ** 2)
     inv_f2 = 1.0 / feed ** 2
     if use_kernel is None:
         use_kernel = _LIB is not None
-    if not use_kernel:
-        return _passes_python(g, inv_a, inv_v2, inv_f2)
-    n, dim = len(g.H), g.P.shape[2]
-    P, Q, H = (np.ascontiguousarray(x, dtype=float) for x in (g.P, g.Q, g.H))
-    stop = np.ascontiguousarray(g.stop, dtype=np.uint8)
-    w, c = np.empty(n + 1), np.empty(n + 1)
-    rc = _LIB.tp_feed_passes(n, dim, P.ctypes.data, Q.ctypes.data, H.ctypes.data, inv_a.ctypes.data,
-                             inv_v2.ctypes.data, inv_f2, stop.ctypes.data, w.ctypes.data, c.ctypes.data)
-    if rc != 0:
-        raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes, not {dim}")
+    w = np.zeros(len(g.H) + 1)
+    for p, c in enumerate(g.parts):
+        lo, hi = g.base[p], g.base[p + 1]
+        if not use_kernel:
+            w[lo:hi + 1] = _passes_python(g, p, inv_a, inv_v2, inv_f2)
+            continue
+        m = c.n_segments
+        coef = np.ascontiguousarray(c.coef(0, m), dtype=float)
+        span = np.ascontiguousarray(c.spans[:m], dtype=float)
+        stop = np.zeros(m + 1, dtype=np.uint8)
+        stop[[0, m]] = 1
+        stop[np.asarray(c.breaks, dtype=np.intp)] = 1
+        out, bounds = np.empty(m * g.K + 1), np.empty(m * g.K + 1)
+        rc = _LIB.tp_feed_passes(m, c.dim, coef.ctypes.data, span.ctypes.data, g.K, inv_a.ctypes.data,
+                                 inv_v2.ctypes.data, inv_f2, stop.ctypes.data, out.ctypes.data,
+                                 bounds.ctypes.data)
+        if rc != 0:
+            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes, not {c.dim}")
+        w[lo:hi + 1] = out
     return w
 
 
@@ -334,14 +344,15 @@ class Profile:
 
     @property
     def speeds(self) -> np.ndarray:
-        """Path speed |ẋ| at every grid node (at a segment joint, from the interval after it)."""
+        """Path speed |ẋ| at every grid node (at a segment joint, from the interval after it; the end
+        of every part is a stop)."""
         g = self._g
-        out = np.zeros(len(self.w))
+        k = np.arange(len(g.H))
+        d1 = np.empty((len(k), self.dim))
         for p, c in enumerate(g.parts):
             sl = slice(g.base[p], g.base[p + 1])
-            d = np.linalg.norm(g.Q[sl, 0], axis=1)
-            out[g.base[p]:g.base[p + 1]] = d * self._sd[g.base[p]:g.base[p + 1]]
-        return out
+            d1[sl] = c.segment_eval(g.seg[sl], g.t0[sl], 1) / g.span[sl, None]
+        return np.concatenate([np.linalg.norm(d1, axis=1) * self._sd[:-1], [0.0]])
 
     def _locate(self, s):
         """Arc lengths → (interval, dsig within it)."""
