@@ -30,7 +30,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define TP_FEED_ABI 2
+#define TP_FEED_ABI 3
 #define MAXDIM 3
 #define MAXROWS (6 + 6 * MAXDIM)
 
@@ -152,13 +152,13 @@ static double fast_max_x(int n, const double *a, const double *b, double X, doub
     return x;
 }
 
-/* The Bernstein data of interval j of segment i (K intervals per segment, uniform in its t), from the
-   segment's power basis c1, c2, c3 (dim each; C'(t) = c1 + 2 c2 t + 3 c3 t², C''(t) = 2 c2 + 6 c3 t)
-   and its span a: C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² (σ = knot + a t, Eq. 1). */
+/* The Bernstein data of the interval [t0, t1] of a segment, from its power basis c1, c2, c3 (dim each;
+   C'(t) = c1 + 2 c2 t + 3 c3 t², C''(t) = 2 c2 + 6 c3 t) and its span a: C'(σ) = C'(t)/a and
+   C''(σ) = C''(t)/a² (σ = knot + a t, Eq. 1). Returns the interval's width H in σ. */
 static double interval_data(int dim, const double *c1, const double *c2, const double *c3, double a,
-                            int64_t j, int64_t K, double *P, double *Q)
+                            double t0, double t1, double *P, double *Q)
 {
-    double t0 = (double)j / (double)K, t1 = (double)(j + 1) / (double)K, ia = 1.0 / a, H = a / (double)K;
+    double ia = 1.0 / a, H = a * (t1 - t0);
     for (int i = 0; i < dim; i++) {
         double q0 = (c1[i] + t0 * (2.0 * c2[i] + 3.0 * c3[i] * t0)) * ia;
         double q2 = (c1[i] + t1 * (2.0 * c2[i] + 3.0 * c3[i] * t1)) * ia;
@@ -170,25 +170,25 @@ static double interval_data(int dim, const double *c1, const double *c2, const d
     return H;
 }
 
-/* Both passes over the m·K intervals (m·K + 1 nodes) of one part of dimension dim <= 3: its segments'
-   power bases coef (4 × m × dim, C-contiguous; c0 unused) and spans (m), K intervals per segment;
-   stop[i] != 0 where segment i starts at an exact stop (a break; the part's two ends always are).
-   Out: w (m·K + 1) the chosen σ̇² at the nodes, c (m·K + 1) the backward bounds. Returns 0, or −1 for a
-   dimension out of range. Rows are rebuilt in the forward pass: storing them would take 48 doubles per
-   interval, and building them costs less than reading that back. */
-int64_t tp_feed_passes(int64_t m, int64_t dim, const double *coef, const double *span, int64_t K,
-                       const double *inv_a, const double *inv_v2, double inv_f2, const uint8_t *stop,
-                       double *w, double *c)
+/* Both passes over the n intervals (n + 1 nodes) of one part of dimension dim <= 3, in order along it:
+   interval k is [t0[k], t1[k]] of segment seg[k], whose power basis is in coef (4 × m × dim,
+   C-contiguous; c0 unused) and span in span (m). stop[k] != 0 where node k is an exact stop (a break;
+   the part's two ends always are). Out: w (n + 1) the chosen σ̇² at the nodes, c (n + 1) the backward
+   bounds. Returns 0, or −1 for a dimension out of range. Rows are rebuilt in the forward pass: storing
+   them would take 48 doubles per interval, and building them costs less than reading that back. */
+int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
+                       const int64_t *seg, const double *t0, const double *t1, const double *inv_a,
+                       const double *inv_v2, double inv_f2, const uint8_t *stop, double *w, double *c)
 {
-    if (dim < 1 || dim > MAXDIM || K < 1) return -1;
+    if (dim < 1 || dim > MAXDIM) return -1;
     double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM];
     const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
-    int64_t n = m * K;
     c[n] = 0.0;
     for (int64_t k = n - 1; k >= 0; k--) {
-        int64_t i = k / K, j = k % K;
-        if (k == 0 || (j == 0 && stop[i])) { c[k] = 0.0; continue; }
-        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], j, K, P, Q);
+        if (k == 0 || stop[k]) { c[k] = 0.0; continue; }
+        int64_t i = seg[k];
+        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[k], t1[k],
+                                 P, Q);
         int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
         double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
         double x = fast_max_x(r, a, b, X, c[k + 1]);
@@ -196,9 +196,10 @@ int64_t tp_feed_passes(int64_t m, int64_t dim, const double *coef, const double 
     }
     w[0] = 0.0;
     for (int64_t k = 0; k < n; k++) {
-        int64_t i = k / K, j = k % K;
-        if (k + 1 == n || (j == K - 1 && stop[i + 1])) { w[k + 1] = 0.0; continue; }
-        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], j, K, P, Q);
+        if (k + 1 == n || stop[k + 1]) { w[k + 1] = 0.0; continue; }
+        int64_t i = seg[k];
+        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[k], t1[k],
+                                 P, Q);
         int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
         double ylo, yhi;
         y_range(r, a, b, w[k], c[k + 1], &ylo, &yhi);

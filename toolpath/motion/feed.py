@@ -44,7 +44,7 @@ import numpy as np
 from toolpath import compiled
 from toolpath.curve import Curve, join_pieces
 
-ABI = 2                                  # tp_feed_abi() of toolpath/_feedkernel.c
+ABI = 3                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
 #: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
 PER_SEGMENT = 8
@@ -53,8 +53,8 @@ _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed pass
 if _LIB is not None:
     _P = ctypes.c_void_p
     _LIB.tp_feed_passes.restype = ctypes.c_int64
-    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, _P, _P, ctypes.c_int64, _P, _P,
-                                    ctypes.c_double, _P, _P, _P]
+    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, _P,
+                                    _P, _P, ctypes.c_double, _P, _P, _P]
 
 
 def kernel_available() -> bool:
@@ -76,48 +76,68 @@ def _parts(curves) -> list[Curve]:
     return [joined] if joined is not None else curves
 
 
-class _Grid:
-    """The intervals of all parts, K per segment, uniform in the segment's t: per interval its part,
-    segment, j (t from j/K to (j + 1)/K), the segment's span a (σ = knot + a·t) and width H = a/K in σ;
-    ``base`` the first interval of every part; ``stop`` per node (the ends of every piece)."""
+#: Intervals halving toward every exact stop (inside the first/last uniform interval of a piece): a
+#: ramp from rest takes a whole interval (w is linear in σ), so a coarse interval at a stop would make
+#: the start as slow as a ramp over all of it.
+GRADED = 10
 
-    def __init__(self, parts: list[Curve], K: int):
+
+class _Grid:
+    """The intervals of all parts, in order along each: K per segment, uniform in the segment's t, the
+    first and last of every piece split toward the stop into ``GRADED`` halving ones. Per interval its
+    part, segment ``seg``, local range [``t0``, ``t1``], the segment's span (σ = knot + span·t) and width
+    ``H`` in σ; ``base`` the first interval of every part; ``stop`` per node (the ends of every piece)."""
+
+    def __init__(self, parts: list[Curve], K: int, graded: int = GRADED):
         self.K = K
         self.parts = parts
-        sizes = [c.n_segments * K for c in parts]
+        edges = 2.0 ** -np.arange(graded, 0, -1) / K                  # 2^-G/K … 1/(2K)
+        g0 = np.concatenate([[0.0], edges])                            # graded starts near t = 0
+        g1 = np.concatenate([edges, [1.0 / K]])
+        segs, t0s, t1s, stops, sizes = [], [], [], [], []
+        for c in parts:
+            m = c.n_segments
+            first = np.concatenate([[0], np.asarray(c.breaks, dtype=np.intp)])    # pieces' first segments
+            last = np.concatenate([np.asarray(c.breaks, dtype=np.intp) - 1, [m - 1]])
+            seg = np.repeat(np.arange(m), K)
+            j = np.tile(np.arange(K), m)
+            t0, t1 = j / K, (j + 1) / K
+            keep = ~((j == 0) & np.isin(seg, first)) & ~((j == K - 1) & np.isin(seg, last))
+            seg = np.concatenate([seg[keep], np.repeat(first, len(g0)), np.repeat(last, len(g0))])
+            t0 = np.concatenate([t0[keep], np.tile(g0, len(first)), np.tile(1.0 - g1, len(last))])
+            t1 = np.concatenate([t1[keep], np.tile(g1, len(first)), np.tile(1.0 - g0, len(last))])
+            order = np.lexsort((t0, seg))
+            seg, t0, t1 = seg[order], t0[order], t1[order]
+            stop = np.zeros(len(seg) + 1, dtype=np.uint8)
+            stop[:-1] = (t0 == 0.0) & np.isin(seg, first)
+            stop[-1] = 1
+            segs.append(seg)
+            t0s.append(t0)
+            t1s.append(t1)
+            stops.append(stop if not stops else stop[1:])              # a part's first node: the last's end
+            sizes.append(len(seg))
         self.base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
-        n = int(self.base[-1])
         self.part = np.repeat(np.arange(len(parts)), sizes)
-        self.j = np.tile(np.arange(K), n // K)
-        self.seg = np.concatenate([np.repeat(np.arange(c.n_segments), K) for c in parts])
-        self.span = np.concatenate([np.repeat(c.spans, K) for c in parts])
-        self.H = self.span / K
-        self.t0 = self.j / K
-        stop = np.zeros(n + 1, dtype=np.uint8)
-        for p, c in enumerate(parts):               # both ends of a part and every break inside it
-            stop[self.base[p]] = stop[self.base[p + 1]] = 1
-            stop[self.base[p] + np.asarray(c.breaks, dtype=np.intp) * K] = 1
-        self.stop = stop
+        self.seg = np.concatenate(segs)
+        self.t0, self.t1 = np.concatenate(t0s), np.concatenate(t1s)
+        self.span = np.concatenate([c.spans[s] for c, s in zip(parts, segs)])
+        self.H = self.span * (self.t1 - self.t0)
+        self.u0 = self.seg + self.t0                                   # global parameter of the start
+        self.stop = np.concatenate(stops)
 
     def bernstein(self, p: int) -> tuple[np.ndarray, np.ndarray]:
         """The Bernstein coefficients of C''(σ) (P, n × 2 × d) and C'(σ) (Q, n × 3 × d) on every
         interval of part p (the numpy form of ``interval_data`` in the C file)."""
-        c, K = self.parts[p], self.K
-        m, dim = c.n_segments, c.dim
-        _, c1, c2, c3 = c.coef(0, m)
-        a = c.spans[:m]
-        ia = (1.0 / a)[:, None, None]
-        t = (np.arange(K + 1) / K)[None, :, None]
-        # C'(σ) = C'(t)/a and C''(σ) = C''(t)/a² at the K + 1 nodes of every segment: (m, K+1, d).
-        d1 = ((3.0 * c3[:, None] * t + 2.0 * c2[:, None]) * t + c1[:, None]) * ia
-        d2 = (6.0 * c3[:, None] * t + 2.0 * c2[:, None]) * (ia * ia)
-        Q = np.empty((m, K, 3, dim))
-        P = np.empty((m, K, 2, dim))
-        Q[:, :, 0], Q[:, :, 2] = d1[:, :-1], d1[:, 1:]
-        P[:, :, 0], P[:, :, 1] = d2[:, :-1], d2[:, 1:]
-        # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start (H = a/K).
-        Q[:, :, 1] = d1[:, :-1] + (0.5 / K) * a[:, None, None] * d2[:, :-1]
-        return P.reshape(m * K, 2, dim), Q.reshape(m * K, 3, dim)
+        c = self.parts[p]
+        sl = slice(self.base[p], self.base[p + 1])
+        seg, a = self.seg[sl], self.span[sl][:, None]
+        d0 = c.segment_eval(seg, self.t0[sl], 1) / a          # C'(σ) = C'(t)/a, C''(σ) = C''(t)/a²
+        d1 = c.segment_eval(seg, self.t1[sl], 1) / a
+        e0 = c.segment_eval(seg, self.t0[sl], 2) / a ** 2
+        e1 = c.segment_eval(seg, self.t1[sl], 2) / a ** 2
+        # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start.
+        q1 = d0 + 0.5 * self.H[sl][:, None] * e0
+        return np.stack([e0, e1], axis=1), np.stack([d0, q1, d1], axis=1)
 
 
 # --- the passes -------------------------------------------------------------------------------------
@@ -231,13 +251,14 @@ def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None) -> np.nd
         m = c.n_segments
         coef = np.ascontiguousarray(c.coef(0, m), dtype=float)
         span = np.ascontiguousarray(c.spans[:m], dtype=float)
-        stop = np.zeros(m + 1, dtype=np.uint8)
-        stop[[0, m]] = 1
-        stop[np.asarray(c.breaks, dtype=np.intp)] = 1
-        out, bounds = np.empty(m * g.K + 1), np.empty(m * g.K + 1)
-        rc = _LIB.tp_feed_passes(m, c.dim, coef.ctypes.data, span.ctypes.data, g.K, inv_a.ctypes.data,
-                                 inv_v2.ctypes.data, inv_f2, stop.ctypes.data, out.ctypes.data,
-                                 bounds.ctypes.data)
+        seg = np.ascontiguousarray(g.seg[lo:hi], dtype=np.int64)
+        t0 = np.ascontiguousarray(g.t0[lo:hi])
+        t1 = np.ascontiguousarray(g.t1[lo:hi])
+        stop = np.ascontiguousarray(g.stop[lo:hi + 1], dtype=np.uint8)
+        out, bounds = np.empty(hi - lo + 1), np.empty(hi - lo + 1)
+        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, seg.ctypes.data,
+                                 t0.ctypes.data, t1.ctypes.data, inv_a.ctypes.data, inv_v2.ctypes.data,
+                                 inv_f2, stop.ctypes.data, out.ctypes.data, bounds.ctypes.data)
         if rc != 0:
             raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes, not {c.dim}")
         w[lo:hi + 1] = out
@@ -287,7 +308,7 @@ class Profile:
             kk = k[sel]
             c = g.parts[p]
             seg, a = g.seg[kk], g.span[kk]
-            t = np.minimum(g.t0[kk] + dsig[sel] / a, (g.j[kk] + 1) / g.K)
+            t = np.minimum(g.t0[kk] + dsig[sel] / a, g.t1[kk])
             pos[sel] = c.segment_eval(seg, t)
             d1 = c.segment_eval(seg, t, 1) / a[:, None]
             d2 = c.segment_eval(seg, t, 2) / (a * a)[:, None]
@@ -316,8 +337,8 @@ class Profile:
 
     @functools.cached_property
     def s(self) -> np.ndarray:
-        """Arc length at every grid node (exact segment lengths from ArcLength, split inside a segment
-        by a 10-point Gauss–Legendre rule on each interval, scaled to the segment's length)."""
+        """Arc length at every grid node: the segments' lengths from ArcLength (exact to rounding), split
+        among a segment's intervals by a 10-point Gauss–Legendre rule on each, scaled to that length."""
         g = self._g
         x, wts = np.polynomial.legendre.leggauss(10)
         x, wts = 0.5 * (x + 1.0), 0.5 * wts
@@ -325,16 +346,14 @@ class Profile:
         start = 0.0
         for p, (c, arc) in enumerate(zip(g.parts, self._arcs)):
             sl = slice(g.base[p], g.base[p + 1])
-            seg = g.seg[sl]
-            t = g.t0[sl][:, None] + x[None, :] / g.K
+            seg, t0, t1 = g.seg[sl], g.t0[sl], g.t1[sl]
+            t = t0[:, None] + (t1 - t0)[:, None] * x[None, :]
             speed = np.linalg.norm(c.segment_eval(seg[:, None], t, 1), axis=-1)
-            piece = (speed * wts).sum(axis=1) / g.K
-            per_seg = piece.reshape(-1, g.K)
-            per_seg *= (arc.segment_lengths / np.where(per_seg.sum(axis=1) > 0, per_seg.sum(axis=1),
-                                                       1.0))[:, None]
-            cum = np.concatenate([[0.0], np.cumsum(per_seg.ravel())]) + start
+            piece = (speed * wts).sum(axis=1) * (t1 - t0)
+            total = np.bincount(seg, piece, minlength=c.n_segments)
+            piece *= (arc.segment_lengths / np.where(total > 0, total, 1.0))[seg]
+            cum = np.concatenate([[0.0], np.cumsum(piece)]) + start
             out[g.base[p]:g.base[p + 1] + 1] = cum
-            out[g.base[p]] = start
             start = cum[-1]
         return out
 
@@ -367,10 +386,16 @@ class Profile:
             if not sel.any():
                 continue
             seg, t = arc.locate(np.minimum(s[sel] - starts[p], arc.total))
-            j = np.clip(np.floor(t * g.K).astype(np.intp), 0, g.K - 1)
-            kk = g.base[p] + seg * g.K + j
+            u0 = g.u0[g.base[p]:g.base[p + 1]]
+            kk = g.base[p] + np.clip(np.searchsorted(u0, seg + t, side="right") - 1, 0, len(u0) - 1)
             k[sel] = kk
             dsig[sel] = np.clip((t - g.t0[kk]) * g.span[kk], 0.0, g.H[kk])
+        # A part's ends exactly (the inverse of arc length is exact there only to rounding, and out of a
+        # stop the speed grows as the square root of the distance).
+        at_start = s == starts[which]
+        k[at_start], dsig[at_start] = g.base[which[at_start]], 0.0
+        at_end = s >= self.length
+        k[at_end], dsig[at_end] = len(g.H) - 1, g.H[-1]
         return k, dsig
 
     def time_at(self, s) -> np.ndarray:

@@ -1,0 +1,173 @@
+"""The time-optimal feed profile (toolpath.motion.feed) side by side with TOPP-RA on the same paths and
+limits: durations, their ratio, compute times, their ratio, and whether each result violates a limit
+when checked densely.
+
+    pip install 'toolpath[bench]'            # toppra
+    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid 4] [--per-segment K]
+
+The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in 2D, split at no
+corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
+Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
+``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still shrinks as the
+grid is refined), ours ``--per-segment`` intervals. Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s²,
+no path feed limit beyond the axes'. "violation" is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found
+at 40 samples per grid interval of each (TOPP-RA's derivatives from its own output trajectory;
+ours from Profile.evaluate), and from finite differences of positions at 1 kHz.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from toolpath.curve import Curve  # noqa: E402
+from toolpath.motion.feed import PER_SEGMENT, feed_profile, kernel_available  # noqa: E402
+
+VMAX = np.array([50.0, 40.0])
+AMAX = np.array([500.0, 400.0])
+PARAMETRIZER = "ParametrizeSpline"       # TOPP-RA's default output
+
+
+def walk(n: int, seed: int) -> np.ndarray:
+    """An x-monotone wiggly path (so its polygon cannot cross itself): headings within ±75° of +x,
+    turning up to ±52° per waypoint, edges 0.5–3 mm."""
+    rng = np.random.default_rng(seed)
+    heading = np.empty(n - 1)
+    h = 0.0
+    turns = rng.uniform(-0.9, 0.9, n - 1)
+    for k in range(n - 1):
+        h = float(np.clip(h + turns[k], -1.3, 1.3))
+        heading[k] = h
+    steps = np.column_stack([np.cos(heading), np.sin(heading)]) * rng.uniform(0.5, 3.0, n - 1)[:, None]
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def certified_pieces(points: np.ndarray):
+    from toolpath.certify import certify
+    return certify(points, 0.5, False, "split", "refine").pieces
+
+
+def knot_path(curve: Curve):
+    from toppra.interpolator import AbstractGeometricPath
+
+    class KnotPath(AbstractGeometricPath):
+        """The Catmull-Rom curve in its knot parameter σ (Eq. 1), derivatives in σ."""
+
+        def __call__(self, ss, order=0):
+            scalar = np.ndim(ss) == 0
+            ss = np.atleast_1d(np.asarray(ss, dtype=float))
+            seg = np.clip(np.searchsorted(curve.knots, ss, side="right") - 1, 0, curve.n_segments - 1)
+            t = (ss - curve.knots[seg]) / curve.spans[seg]
+            out = curve.segment_eval(seg, t, order) / (curve.spans[seg] ** order)[:, None]
+            return out[0] if scalar else out
+
+        @property
+        def dof(self):
+            return curve.dim
+
+        @property
+        def path_interval(self):
+            return np.array([0.0, curve.knots[-1]])
+
+    return KnotPath()
+
+
+def run_toppra(pieces, per_segment: int):
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    toppra.setup_logging("WARNING")
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    vel = constraint.JointVelocityConstraint(np.column_stack([-VMAX, VMAX]))
+    acc = constraint.JointAccelerationConstraint(np.column_stack([-AMAX, AMAX]))
+    trajs, total, elapsed = [], 0.0, 0.0
+    for c in pieces:
+        u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
+        grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
+        grid[-1] = c.knots[-1]
+        t0 = time.perf_counter()
+        inst = algo.TOPPRA([vel, acc], knot_path(c), gridpoints=grid, solver_wrapper="seidel",
+                           parametrizer=PARAMETRIZER)
+        traj = inst.compute_trajectory(0, 0)
+        elapsed += time.perf_counter() - t0
+        if traj is None:
+            return None, elapsed, None
+        trajs.append((traj, len(grid) - 1))
+        total += traj.duration
+    return total, elapsed, trajs
+
+
+def worst(vel, acc):
+    return max(float((np.abs(vel) / VMAX).max()), float((np.abs(acc) / AMAX).max()))
+
+
+def fd_worst(pos, h):
+    """Largest limit ratio of the velocity and acceleration from differences of positions at step h."""
+    v = np.diff(pos, axis=0) / h
+    a = np.diff(pos, 2, axis=0) / (h * h)
+    return worst(v, a)
+
+
+def check_toppra(trajs):
+    dense = fd = 0.0
+    for traj, n in trajs:
+        t = np.linspace(0, traj.duration, 40 * n + 1)
+        dense = max(dense, worst(traj(t, 1), traj(t, 2)))
+        tk = np.arange(0, traj.duration, 1e-3)
+        fd = max(fd, fd_worst(traj(tk), 1e-3))
+    return dense, fd
+
+
+def check_ours(profile):
+    t = np.interp(np.linspace(0, profile.n_intervals, 40 * profile.n_intervals + 1),
+                  np.arange(profile.n_intervals + 1), profile.times)
+    _, vel, acc = profile.evaluate(t)
+    pos, _, _ = profile.evaluate(np.arange(0, profile.duration, 1e-3))
+    return worst(vel, acc), fd_worst(pos, 1e-3)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", default="100,1000,10000")
+    ap.add_argument("--toppra-grid", type=int, default=4, help="TOPP-RA grid points per segment")
+    ap.add_argument("--per-segment", type=int, default=PER_SEGMENT, help="our intervals per segment")
+    ap.add_argument("--repeat", type=int, default=3, help="our timing: best of this many runs")
+    args = ap.parse_args(argv)
+    try:
+        import toppra  # noqa: F401
+    except ImportError:
+        sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
+    print(f"C kernel: {kernel_available()}; TOPP-RA grid {args.toppra_grid}/segment, "
+          f"ours {args.per_segment}/segment")
+    print(f"{'waypoints':>9} {'T toppra':>10} {'T ours':>10} {'ratio':>7} {'s toppra':>9} {'s ours':>8} "
+          f"{'speedup':>8} {'viol toppra':>12} {'viol ours':>10}")
+    for n in map(int, args.sizes.split(",")):
+        pieces = certified_pieces(walk(n, seed=n))
+        best = np.inf
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            profile = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
+                                   per_segment=args.per_segment)
+            best = min(best, time.perf_counter() - t0)
+        duration, elapsed, trajs = run_toppra(pieces, args.toppra_grid)
+        ours = check_ours(profile)
+        if duration is None:
+            print(f"{n:>9} TOPP-RA failed; ours {profile.duration:.4f} s in {best:.4f} s")
+            continue
+        theirs = check_toppra(trajs)
+        print(f"{n:>9} {duration:>10.4f} {profile.duration:>10.4f} {profile.duration / duration:>7.4f} "
+              f"{elapsed:>9.3f} {best:>8.4f} {elapsed / best:>8.1f} "
+              f"{theirs[0]:>6.4f}/{theirs[1]:.4f} {ours[0]:>5.4f}/{ours[1]:.4f}")
+    print("violation: largest |v|/vmax, |a|/amax, dense derivatives / finite differences at 1 kHz "
+          "(> 1: a limit is exceeded)")
+
+
+if __name__ == "__main__":
+    main()
