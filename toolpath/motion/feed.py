@@ -28,7 +28,7 @@ Bernstein coefficient of every axis' acceleration to be within ``±amax`` and ev
 squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point of every interval, for the
 very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion). The hull
 overestimates a polynomial's range by O(h²) on an interval of width h, so the profile converges to the
-continuous optimum as the grid is refined; ``per_segment`` intervals per Catmull-Rom segment (default 8)
+continuous optimum as the grid is refined; ``per_segment`` intervals per Catmull-Rom segment (default 16)
 cost well under 1 % of the duration (measured: ``benchmarks/motion_topp.py``).
 
 Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
@@ -47,7 +47,7 @@ from toolpath.curve import Curve, join_pieces
 ABI = 3                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
 #: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
-PER_SEGMENT = 8
+PER_SEGMENT = 16
 
 _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed passes")
 if _LIB is not None:
@@ -94,22 +94,30 @@ class _Grid:
         edges = 2.0 ** -np.arange(graded, 0, -1) / K                  # 2^-G/K … 1/(2K)
         g0 = np.concatenate([[0.0], edges])                            # graded starts near t = 0
         g1 = np.concatenate([edges, [1.0 / K]])
+        G = len(edges)
         segs, t0s, t1s, stops, sizes = [], [], [], [], []
         for c in parts:
             m = c.n_segments
-            first = np.concatenate([[0], np.asarray(c.breaks, dtype=np.intp)])    # pieces' first segments
-            last = np.concatenate([np.asarray(c.breaks, dtype=np.intp) - 1, [m - 1]])
-            seg = np.repeat(np.arange(m), K)
-            j = np.tile(np.arange(K), m)
-            t0, t1 = j / K, (j + 1) / K
-            keep = ~((j == 0) & np.isin(seg, first)) & ~((j == K - 1) & np.isin(seg, last))
-            seg = np.concatenate([seg[keep], np.repeat(first, len(g0)), np.repeat(last, len(g0))])
-            t0 = np.concatenate([t0[keep], np.tile(g0, len(first)), np.tile(1.0 - g1, len(last))])
-            t1 = np.concatenate([t1[keep], np.tile(g1, len(first)), np.tile(1.0 - g0, len(last))])
-            order = np.lexsort((t0, seg))
-            seg, t0, t1 = seg[order], t0[order], t1[order]
+            brk = np.asarray(c.breaks, dtype=np.intp)
+            first = np.zeros(m, dtype=bool)                   # a piece starts / ends at this segment
+            last = np.zeros(m, dtype=bool)
+            first[0] = last[m - 1] = True
+            first[brk] = last[brk - 1] = True
+            # Intervals of a segment in order: G + 1 graded ones where a piece starts (replacing the first
+            # uniform one), the uniform ones j/K … (j + 1)/K, G + 1 graded ones where a piece ends.
+            cnt = K + G * first + G * last
+            seg = np.repeat(np.arange(m), cnt)
+            r = np.arange(len(seg)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            f, l = first[seg], last[seg]
+            j = r - G * f                                     # index on the uniform grid (after the start)
+            head = f & (r <= G)
+            tail = l & (j >= K - 1)
+            e = np.clip(j - (K - 1), 0, G)
+            rr = np.minimum(r, G)
+            t0 = np.where(head, g0[rr], np.where(tail, 1.0 - g1[::-1][e], j / K))
+            t1 = np.where(head, g1[rr], np.where(tail, 1.0 - g0[::-1][e], (j + 1) / K))
             stop = np.zeros(len(seg) + 1, dtype=np.uint8)
-            stop[:-1] = (t0 == 0.0) & np.isin(seg, first)
+            stop[:-1] = head & (r == 0)
             stop[-1] = 1
             segs.append(seg)
             t0s.append(t0)
@@ -387,9 +395,10 @@ class Profile:
                 continue
             seg, t = arc.locate(np.minimum(s[sel] - starts[p], arc.total))
             u0 = g.u0[g.base[p]:g.base[p + 1]]
-            kk = g.base[p] + np.clip(np.searchsorted(u0, seg + t, side="right") - 1, 0, len(u0) - 1)
+            u = seg + t                                   # (i, 1) and (i + 1, 0) are the same point
+            kk = g.base[p] + np.clip(np.searchsorted(u0, u, side="right") - 1, 0, len(u0) - 1)
             k[sel] = kk
-            dsig[sel] = np.clip((t - g.t0[kk]) * g.span[kk], 0.0, g.H[kk])
+            dsig[sel] = np.clip((u - g.u0[kk]) * g.span[kk], 0.0, g.H[kk])
         # A part's ends exactly (the inverse of arc length is exact there only to rounding, and out of a
         # stop the speed grows as the square root of the distance).
         at_start = s == starts[which]
