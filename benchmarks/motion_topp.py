@@ -10,7 +10,8 @@ corner; both planners get the same curve, TOPP-RA as a path in the curve's knot 
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still shrinks as the
 grid is refined), ours ``--per-segment`` intervals. Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s²,
-no path feed limit beyond the axes'. "violation" is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found
+no path feed limit beyond the axes'. Times are CPU seconds of this process (``time.process_time``: both
+planners run on one thread, and on a shared machine wall time mostly measures the others). "violation" is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found
 at 40 samples per grid interval of each (TOPP-RA's derivatives from its own output trajectory;
 ours from Profile.evaluate), and from finite differences of positions at 1 kHz.
 """
@@ -92,11 +93,11 @@ def run_toppra(pieces, per_segment: int):
         u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
         grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
         grid[-1] = c.knots[-1]
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         inst = algo.TOPPRA([vel, acc], knot_path(c), gridpoints=grid, solver_wrapper="seidel",
                            parametrizer=PARAMETRIZER)
         traj = inst.compute_trajectory(0, 0)
-        elapsed += time.perf_counter() - t0
+        elapsed += time.process_time() - t0
         if traj is None:
             return None, elapsed, None
         trajs.append((traj, len(grid) - 1))
@@ -152,10 +153,10 @@ def main(argv=None):
         pieces = certified_pieces(walk(n, seed=n))
         best = np.inf
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             profile = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
                                    per_segment=args.per_segment)
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, time.process_time() - t0)
         duration, elapsed, trajs = run_toppra(pieces, args.toppra_grid)
         ours = check_ours(profile)
         if duration is None:

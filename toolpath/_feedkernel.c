@@ -30,7 +30,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define TP_FEED_ABI 3
+#define TP_FEED_ABI 5
 #define MAXDIM 3
 #define MAXROWS (6 + 6 * MAXDIM)
 
@@ -85,11 +85,18 @@ static inline void clip(double *lo, double *hi, double c, double r)
     else if (r < 0) { *lo = INFINITY; }
 }
 
-/* The feasible y of rows at a given x, within [0, Y]: [*ylo, *yhi]. */
+/* The feasible y of rows at a given x, within [0, Y]: [*ylo, *yhi]. A row divides only when it
+   narrows the range (a product decides that first): most rows do not, and a division costs several
+   multiplications. */
 static void y_range(int n, const double *a, const double *b, double x, double Y, double *ylo, double *yhi)
 {
     double lo = 0.0, hi = Y;
-    for (int j = 0; j < n; j++) clip(&lo, &hi, b[j], 1.0 - a[j] * x);
+    for (int j = 0; j < n; j++) {
+        double r = 1.0 - a[j] * x, bj = b[j];
+        if (bj > 0) { if (r < hi * bj) hi = r / bj; }
+        else if (bj < 0) { if (r < lo * bj) lo = r / bj; }
+        else if (r < 0) lo = INFINITY;
+    }
     *ylo = lo; *yhi = hi;
 }
 
@@ -142,8 +149,8 @@ static double fast_max_x(int n, const double *a, const double *b, double X, doub
     double x = X, bb = 0.0;
     for (int j = 0; j < n; j++) {
         if (a[j] > 0) {
-            double t = (1.0 - b[j] * Y) / a[j];
-            if (t < x) { x = t; bb = b[j]; }
+            double r = 1.0 - b[j] * Y;
+            if (r < x * a[j]) { x = r / a[j]; bb = b[j]; }
         }
     }
     if (!(x >= 0) || bb > 0) return -1.0;
@@ -170,40 +177,81 @@ static double interval_data(int dim, const double *c1, const double *c2, const d
     return H;
 }
 
-/* Both passes over the n intervals (n + 1 nodes) of one part of dimension dim <= 3, in order along it:
-   interval k is [t0[k], t1[k]] of segment seg[k], whose power basis is in coef (4 × m × dim,
-   C-contiguous; c0 unused) and span in span (m). stop[k] != 0 where node k is an exact stop (a break;
-   the part's two ends always are). Out: w (n + 1) the chosen σ̇² at the nodes, c (n + 1) the backward
-   bounds. Returns 0, or −1 for a dimension out of range. Rows are rebuilt in the forward pass: storing
-   them would take 48 doubles per interval, and building them costs less than reading that back. */
-int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
-                       const int64_t *seg, const double *t0, const double *t1, const double *inv_a,
-                       const double *inv_v2, double inv_f2, const uint8_t *stop, double *w, double *c)
+/* The intervals of segment i in order, into t0[], t1[] (returns their number): where a piece starts
+   (first), G + 1 intervals halving toward it (edges e[0] = 0 < e[1] < … < e[G + 1] = 1/K) in place of
+   the first uniform one; the uniform ones j/K … (j + 1)/K; where a piece ends (last), the mirror image.
+   feed.py's _Grid lists the same intervals. */
+static int segment_intervals(int64_t K, int64_t G, const double *e, int first, int last, double *t0,
+                             double *t1)
 {
-    if (dim < 1 || dim > MAXDIM) return -1;
-    double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM];
-    const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
-    c[n] = 0.0;
-    for (int64_t k = n - 1; k >= 0; k--) {
-        if (k == 0 || stop[k]) { c[k] = 0.0; continue; }
-        int64_t i = seg[k];
-        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[k], t1[k],
-                                 P, Q);
-        int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
-        double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
-        double x = fast_max_x(r, a, b, X, c[k + 1]);
-        c[k] = x >= 0 ? x : lp_max_x(r, a, b, X, c[k + 1]);
+    int n = 0;
+    if (first)
+        for (int64_t r = 0; r <= G; r++) { t0[n] = e[r]; t1[n] = e[r + 1]; n++; }
+    for (int64_t j = first ? 1 : 0; j < K - (last ? 1 : 0); j++) {
+        t0[n] = (double)j / (double)K; t1[n] = (double)(j + 1) / (double)K; n++;
     }
+    if (last)
+        for (int64_t r = G; r >= 0; r--) { t0[n] = 1.0 - e[r + 1]; t1[n] = 1.0 - e[r]; n++; }
+    return n;
+}
+
+#define MAXSEG 1024        /* intervals of one segment at most: K + 2G + 2 */
+
+/* Both passes over one part of dimension dim <= 3 with m segments: their power bases coef (4 × m × dim,
+   C-contiguous; c0 unused) and spans (m); K uniform intervals per segment, G graded ones at every
+   exact stop with edges e (G + 2); pflags[i] bit 1: a piece starts at segment i (an exact stop: the
+   part's start and every break), bit 2: a piece ends there. n: the number of intervals (the sum over
+   the segments). Out: w (n + 1) the chosen σ̇² at the nodes, dt (n) the intervals' durations,
+   2H/(√w_k + √w_{k+1}), c (n + 1) the backward bounds, reach (n) scratch. Returns 0, or −1 for arguments out of range.
+   Rows are rebuilt in the forward pass: storing them would take 48 doubles per interval, and building
+   them costs less than reading that back. */
+int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
+                       int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
+                       const double *inv_v2, double inv_f2, double *w, double *dt, double *c,
+                       uint8_t *reach)
+{
+    if (dim < 1 || dim > MAXDIM || K < 2 || G < 0 || K + 2 * G + 2 > MAXSEG) return -1;
+    double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM], t0[MAXSEG], t1[MAXSEG];
+    const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
+    int64_t k = n;
+    c[n] = 0.0;
+    for (int64_t i = m - 1; i >= 0; i--) {
+        int first = pflags[i] & 1;
+        int cnt = segment_intervals(K, G, e, first, pflags[i] & 2, t0, t1);
+        for (int q = cnt - 1; q >= 0; q--) {
+            k--;
+            if (k < 0) return -1;
+            reach[k] = 0;
+            if (q == 0 && first) { c[k] = 0.0; continue; }            /* an exact stop */
+            double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
+                                     t1[q], P, Q);
+            int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+            double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
+            double x = fast_max_x(r, a, b, X, c[k + 1]);
+            /* reach[k]: from x = c_k the rows allow y = c_{k+1} (the fast answer says so), so the
+               forward pass, arriving at c_k, goes on to c_{k+1} without building the rows again. */
+            reach[k] = x >= 0;
+            c[k] = x >= 0 ? x : lp_max_x(r, a, b, X, c[k + 1]);
+        }
+    }
+    if (k != 0) return -1;
     w[0] = 0.0;
-    for (int64_t k = 0; k < n; k++) {
-        if (k + 1 == n || stop[k + 1]) { w[k + 1] = 0.0; continue; }
-        int64_t i = seg[k];
-        double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[k], t1[k],
-                                 P, Q);
-        int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
-        double ylo, yhi;
-        y_range(r, a, b, w[k], c[k + 1], &ylo, &yhi);
-        w[k + 1] = yhi > 0 ? yhi : 0.0;
+    for (int64_t i = 0; i < m; i++) {
+        int cnt = segment_intervals(K, G, e, pflags[i] & 1, pflags[i] & 2, t0, t1);
+        int stop_after = i + 1 == m || (pflags[i + 1] & 1);
+        for (int q = 0; q < cnt; q++, k++) {
+            double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
+                                     t1[q], P, Q);
+            if (q == cnt - 1 && stop_after) w[k + 1] = 0.0;
+            else if (reach[k] && w[k] == c[k]) w[k + 1] = c[k + 1];
+            else {
+                int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+                double ylo, yhi;
+                y_range(r, a, b, w[k], c[k + 1], &ylo, &yhi);
+                w[k + 1] = yhi > 0 ? yhi : 0.0;
+            }
+            dt[k] = 2.0 * H / (sqrt(w[k]) + sqrt(w[k + 1]));
+        }
     }
     return 0;
 }

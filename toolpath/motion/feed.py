@@ -44,7 +44,7 @@ import numpy as np
 from toolpath import compiled
 from toolpath.curve import Curve, join_pieces
 
-ABI = 3                                  # tp_feed_abi() of toolpath/_feedkernel.c
+ABI = 5                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
 #: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
 PER_SEGMENT = 16
@@ -53,8 +53,9 @@ _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed pass
 if _LIB is not None:
     _P = ctypes.c_void_p
     _LIB.tp_feed_passes.restype = ctypes.c_int64
-    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, _P,
-                                    _P, _P, ctypes.c_double, _P, _P, _P]
+    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _P, _P,
+                                    ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, ctypes.c_double, _P,
+                                    _P, _P, _P]
 
 
 def kernel_available() -> bool:
@@ -84,31 +85,45 @@ GRADED = 10
 
 class _Grid:
     """The intervals of all parts, in order along each: K per segment, uniform in the segment's t, the
-    first and last of every piece split toward the stop into ``GRADED`` halving ones. Per interval its
-    part, segment ``seg``, local range [``t0``, ``t1``], the segment's span (σ = knot + span·t) and width
-    ``H`` in σ; ``base`` the first interval of every part; ``stop`` per node (the ends of every piece)."""
+    first and last of every piece split toward the stop into ``GRADED`` halving ones. ``base``: the
+    first interval of every part; ``flags`` per part and segment (bit 1: a piece starts there, 2: ends).
+    Per interval (built on first use: the C passes enumerate the intervals themselves) its part,
+    segment ``seg``, local range [``t0``, ``t1``], the segment's span (σ = knot + span·t) and width ``H``
+    in σ; ``stop`` per node (the ends of every piece)."""
 
     def __init__(self, parts: list[Curve], K: int, graded: int = GRADED):
-        self.K = K
+        self.K, self.G = K, graded
         self.parts = parts
-        edges = 2.0 ** -np.arange(graded, 0, -1) / K                  # 2^-G/K … 1/(2K)
-        g0 = np.concatenate([[0.0], edges])                            # graded starts near t = 0
-        g1 = np.concatenate([edges, [1.0 / K]])
-        G = len(edges)
-        segs, t0s, t1s, stops, sizes = [], [], [], [], []
+        # Edges of the graded intervals at a stop: 0 < 2^-G/K < … < 1/(2K) < 1/K.
+        self.edges = np.concatenate([[0.0], 2.0 ** -np.arange(graded, 0, -1) / K, [1.0 / K]])
+        self.flags, self.counts = [], []
         for c in parts:
             m = c.n_segments
             brk = np.asarray(c.breaks, dtype=np.intp)
-            first = np.zeros(m, dtype=bool)                   # a piece starts / ends at this segment
-            last = np.zeros(m, dtype=bool)
-            first[0] = last[m - 1] = True
-            first[brk] = last[brk - 1] = True
+            flags = np.zeros(m, dtype=np.uint8)
+            flags[0] |= 1
+            flags[brk] |= 1
+            flags[m - 1] |= 2
+            flags[brk - 1] |= 2
+            self.flags.append(flags)
+            ends = (flags & 1).astype(np.intp) + (flags >> 1).astype(np.intp)
+            self.counts.append(K + graded * ends)
+        self.base = np.concatenate([[0], np.cumsum([int(n.sum()) for n in self.counts])]).astype(np.intp)
+        self.n = int(self.base[-1])
+
+    @functools.cached_property
+    def _arrays(self):
+        K, G = self.K, self.G
+        g0, g1 = self.edges[:-1], self.edges[1:]
+        segs, t0s, t1s, stops = [], [], [], []
+        for c, flags, cnt in zip(self.parts, self.flags, self.counts):
+            m = c.n_segments
             # Intervals of a segment in order: G + 1 graded ones where a piece starts (replacing the first
-            # uniform one), the uniform ones j/K … (j + 1)/K, G + 1 graded ones where a piece ends.
-            cnt = K + G * first + G * last
+            # uniform one), the uniform ones j/K … (j + 1)/K, G + 1 graded ones where a piece ends
+            # (``segment_intervals`` in the C file).
             seg = np.repeat(np.arange(m), cnt)
             r = np.arange(len(seg)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            f, l = first[seg], last[seg]
+            f, l = (flags[seg] & 1).astype(bool), (flags[seg] & 2).astype(bool)
             j = r - G * f                                     # index on the uniform grid (after the start)
             head = f & (r <= G)
             tail = l & (j >= K - 1)
@@ -123,15 +138,21 @@ class _Grid:
             t0s.append(t0)
             t1s.append(t1)
             stops.append(stop if not stops else stop[1:])              # a part's first node: the last's end
-            sizes.append(len(seg))
-        self.base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
-        self.part = np.repeat(np.arange(len(parts)), sizes)
-        self.seg = np.concatenate(segs)
-        self.t0, self.t1 = np.concatenate(t0s), np.concatenate(t1s)
-        self.span = np.concatenate([c.spans[s] for c, s in zip(parts, segs)])
-        self.H = self.span * (self.t1 - self.t0)
-        self.u0 = self.seg + self.t0                                   # global parameter of the start
-        self.stop = np.concatenate(stops)
+        seg = np.concatenate(segs)
+        t0, t1 = np.concatenate(t0s), np.concatenate(t1s)
+        span = np.concatenate([c.spans[s] for c, s in zip(self.parts, segs)])
+        part = np.repeat(np.arange(len(self.parts)), np.diff(self.base))
+        return dict(seg=seg, t0=t0, t1=t1, span=span, H=span * (t1 - t0), u0=seg + t0, part=part,
+                    stop=np.concatenate(stops))
+
+    seg = property(lambda self: self._arrays["seg"])
+    t0 = property(lambda self: self._arrays["t0"])
+    t1 = property(lambda self: self._arrays["t1"])
+    span = property(lambda self: self._arrays["span"])
+    H = property(lambda self: self._arrays["H"])
+    u0 = property(lambda self: self._arrays["u0"])               # global parameter of the start
+    part = property(lambda self: self._arrays["part"])
+    stop = property(lambda self: self._arrays["stop"])
 
     def bernstein(self, p: int) -> tuple[np.ndarray, np.ndarray]:
         """The Bernstein coefficients of C''(σ) (P, n × 2 × d) and C'(σ) (Q, n × 3 × d) on every
@@ -243,34 +264,40 @@ def _passes_python(g: _Grid, p: int, inv_a, inv_v2, inv_f2) -> np.ndarray:
     return w
 
 
-def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None) -> np.ndarray:
-    """σ̇² at every node of the grid: each part's passes (parts meet at exact stops)."""
+def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None):
+    """σ̇² at every node of the grid and every interval's duration: each part's passes (parts meet at
+    exact stops)."""
     inv_a = np.ascontiguousarray(1.0 / amax)
     inv_v2 = np.ascontiguousarray(1.0 / vmax ** 2)
     inv_f2 = 1.0 / feed ** 2
     if use_kernel is None:
         use_kernel = _LIB is not None
-    w = np.zeros(len(g.H) + 1)
+    w = np.zeros(g.n + 1)
+    if not use_kernel:
+        for p in range(len(g.parts)):
+            w[g.base[p]:g.base[p + 1] + 1] = _passes_python(g, p, inv_a, inv_v2, inv_f2)
+        with np.errstate(divide="ignore"):
+            return w, 2.0 * g.H / (np.sqrt(w[:-1]) + np.sqrt(w[1:]))
+    dt = np.empty(g.n)
+    edges = np.ascontiguousarray(g.edges)
     for p, c in enumerate(g.parts):
         lo, hi = g.base[p], g.base[p + 1]
-        if not use_kernel:
-            w[lo:hi + 1] = _passes_python(g, p, inv_a, inv_v2, inv_f2)
-            continue
         m = c.n_segments
         coef = np.ascontiguousarray(c.coef(0, m), dtype=float)
         span = np.ascontiguousarray(c.spans[:m], dtype=float)
-        seg = np.ascontiguousarray(g.seg[lo:hi], dtype=np.int64)
-        t0 = np.ascontiguousarray(g.t0[lo:hi])
-        t1 = np.ascontiguousarray(g.t1[lo:hi])
-        stop = np.ascontiguousarray(g.stop[lo:hi + 1], dtype=np.uint8)
+        flags = np.ascontiguousarray(g.flags[p])
         out, bounds = np.empty(hi - lo + 1), np.empty(hi - lo + 1)
-        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, seg.ctypes.data,
-                                 t0.ctypes.data, t1.ctypes.data, inv_a.ctypes.data, inv_v2.ctypes.data,
-                                 inv_f2, stop.ctypes.data, out.ctypes.data, bounds.ctypes.data)
+        reach = np.empty(hi - lo, dtype=np.uint8)
+        part_dt = dt[lo:hi]
+        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, g.K, g.G,
+                                 edges.ctypes.data, flags.ctypes.data, inv_a.ctypes.data,
+                                 inv_v2.ctypes.data, inv_f2, out.ctypes.data, part_dt.ctypes.data,
+                                 bounds.ctypes.data, reach.ctypes.data)
         if rc != 0:
-            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes, not {c.dim}")
+            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes and up to "
+                             f"{1024 - 2 * g.G - 2} intervals per segment")
         w[lo:hi + 1] = out
-    return w
+    return w, dt
 
 
 # --- the profile ------------------------------------------------------------------------------------
@@ -284,15 +311,11 @@ class Profile:
     b_k = (w_{k+1} − w_k)/(2H_k), reached in 2H_k/(√w_k + √w_{k+1}) seconds.
     """
 
-    def __init__(self, grid: _Grid, w: np.ndarray, feed: float, vmax: np.ndarray, amax: np.ndarray):
+    def __init__(self, grid: _Grid, w: np.ndarray, dt: np.ndarray, feed: float, vmax: np.ndarray,
+                 amax: np.ndarray):
         self._g = grid
         self.w = w
         self.feed, self.vmax, self.amax = feed, vmax, amax
-        sd = np.sqrt(w)
-        self._sd = sd
-        self._b = (w[1:] - w[:-1]) / (2.0 * grid.H)
-        with np.errstate(divide="ignore"):
-            dt = 2.0 * grid.H / (sd[:-1] + sd[1:])
         if not np.isfinite(dt).all():
             raise ValueError("no motion along the path satisfies these limits (a grid interval "
                              "would take forever)")
@@ -300,6 +323,14 @@ class Profile:
         self.times = np.concatenate([[0.0], np.cumsum(dt)])
         self.duration = float(self.times[-1])
         self.dim = grid.parts[0].dim
+
+    @functools.cached_property
+    def _sd(self) -> np.ndarray:
+        return np.sqrt(self.w)
+
+    @functools.cached_property
+    def _b(self) -> np.ndarray:
+        return (self.w[1:] - self.w[:-1]) / (2.0 * self._g.H)
 
     @property
     def n_intervals(self) -> int:
@@ -465,5 +496,5 @@ def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int
         raise ValueError("per_segment must be at least 2 (a piece must not be a single interval)")
     feed, vmax, amax = _limits(dim, feed, vmax, amax)
     grid = _Grid(parts, per_segment)
-    w = _passes(grid, feed, vmax, amax, use_kernel)
-    return Profile(grid, w, feed, vmax, amax)
+    w, dt = _passes(grid, feed, vmax, amax, use_kernel)
+    return Profile(grid, w, dt, feed, vmax, amax)
