@@ -161,7 +161,7 @@ def cli():
                    "parameterized by time only; output rows are t,x,y[,z] (needs alpha >= 0.5).")
 @click.option("--rate", type=float, default=None, metavar="HZ",
               help="With --time-column: positions at HZ samples per time unit (default: at the keyframe "
-                   "times).")
+                   "times). With --to trajectory: samples per second.")
 @click.option("--decimals", type=click.IntRange(0, 17), default=None,
               help="Fixed decimals for coordinates (default: shortest exact form).")
 @policy_options("A vertex whose angle is <= 60° (paper §5 adjacent rule): split the path there into "

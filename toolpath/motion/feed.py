@@ -26,10 +26,15 @@ within the range of its coefficients (the basis is nonnegative and sums to 1: th
 the paper's Theorems use for the curve itself). The passes (``toolpath/_feedkernel.c``) require every
 Bernstein coefficient of every axis' acceleration to be within ``±amax`` and every coefficient of the
 squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point of every interval, for the
-very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion). The hull
-overestimates a polynomial's range by O(h²) on an interval of width h, so the profile converges to the
-continuous optimum as the grid is refined; ``per_segment`` intervals per Catmull-Rom segment (default 16)
-cost well under 1 % of the duration (measured: ``benchmarks/motion_topp.py``).
+very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion).
+
+**How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
+width h, but where the motion rides an acceleration limit only one σ̈ is admissible at each point, and
+a σ̈ constant over an interval must stay O(h) below that boundary: the duration converges as O(h).
+``per_segment`` intervals per Catmull-Rom segment (default 16) came out 0.5–2 % above the limit of a
+fine grid, and at most 0.5 % above TOPP-RA's duration on the same curve at any grid we tried
+(``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval (w is linear in σ), so the
+first and last interval of every piece are split into ``GRADED`` intervals halving toward the stop.
 
 Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
 """
