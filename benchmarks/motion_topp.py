@@ -10,10 +10,18 @@ corner; both planners get the same curve, TOPP-RA as a path in the curve's knot 
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still shrinks as the
 grid is refined), ours ``--per-segment`` intervals. Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s²,
-no path feed limit beyond the axes'. Times are CPU seconds of this process (``time.process_time``: both
-planners run on one thread, and on a shared machine wall time mostly measures the others). "violation" is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found
-at 40 samples per grid interval of each (TOPP-RA's derivatives from its own output trajectory;
-ours from Profile.evaluate), and from finite differences of positions at 1 kHz.
+no path feed limit beyond the axes'. Times are CPU seconds of this process (``time.process_time``, all
+its threads: on a shared machine wall time mostly measures the others). "violation" is the largest
+ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid interval of each (TOPP-RA's derivatives
+from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the same from
+finite differences of positions at 1 kHz.
+
+Measured (2 shared cores, 16 intervals per segment; TOPP-RA 0.6.10, seidel solver):
+
+    TOPP-RA grid/segment      1       2       4       8
+    duration ratio, 10^4    0.729   0.785   0.921   0.981     (ours / TOPP-RA)
+    CPU speed-up, 10^4      9.2x    21x     38x     79x
+    TOPP-RA violation       1.74    2.35    2.33    2.21      (ours: 1.0000 everywhere)
 """
 
 from __future__ import annotations

@@ -202,7 +202,8 @@ static int segment_intervals(int64_t K, int64_t G, const double *e, int first, i
    exact stop with edges e (G + 2); pflags[i] bit 1: a piece starts at segment i (an exact stop: the
    part's start and every break), bit 2: a piece ends there. n: the number of intervals (the sum over
    the segments). Out: w (n + 1) the chosen σ̇² at the nodes, dt (n) the intervals' durations,
-   2H/(√w_k + √w_{k+1}), c (n + 1) the backward bounds, reach (n) scratch. Returns 0, or −1 for arguments out of range.
+   2H/(√w_k + √w_{k+1}), c (n + 1) the backward bounds, reach (n) scratch. Returns 0, or −1 for
+   arguments out of range.
    Rows are rebuilt in the forward pass: storing them would take 48 doubles per interval, and building
    them costs less than reading that back. */
 int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,

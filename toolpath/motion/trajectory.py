@@ -1,5 +1,6 @@
-"""Timed trajectories from a feed profile (issue 22, part 6): rows ``t, x, y[, z], vx, vy[, vz], ax, ay[, az]``
-at a fixed rate, for robots that take a trajectory rather than a G-code program (roadmap smoothing).
+"""Timed trajectories from a feed profile (issue 22, part 6): rows ``t, x, y[, z], vx, vy[, vz], ax, ay[,
+az]`` at a fixed rate, for robots that take a trajectory rather than a G-code program (roadmap
+smoothing).
 
 The rows are the profile's own motion (:meth:`toolpath.motion.feed.Profile.evaluate`): positions on the
 certified curve, velocities and accelerations differentiated exactly from it (no finite differences), so
