@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 
 import numpy as np
 
@@ -192,31 +193,24 @@ def _limits(dim: int, feed, vmax, amax):
 
 
 def _rows(P, Q, H, inv_a, inv_v2, inv_f2):
-    """The rows a x + b y <= 1 of one interval (the Python form of ``interval_rows`` in the C file)."""
-    r = np.stack([Q[0] ** 2, Q[0] * Q[1], (Q[0] * Q[2] + 2 * Q[1] ** 2) / 3, Q[1] * Q[2], Q[2] ** 2])
-    R = r.sum(axis=1) * inv_f2
+    """The rows a x + b y <= 1 of every interval (the numpy form of ``interval_rows`` in the C file):
+    A, B of shape (n, 6 + 6d); a row of zeros holds always. P (n, 2, d), Q (n, 3, d), H (n,)."""
+    q0, q1, q2 = Q[:, 0], Q[:, 1], Q[:, 2]
+    r = np.stack([q0 * q0, q0 * q1, (q0 * q2 + 2 * q1 * q1) / 3, q1 * q2, q2 * q2], axis=1)  # (n, 5, d)
+    R = r.sum(axis=2) * inv_f2
     with np.errstate(invalid="ignore"):
         axes = np.where(inv_v2 > 0, r * inv_v2, -np.inf)
-    R = np.maximum(R, axes.max(axis=1))
-    a = [(5 - j) * R[j] / 5 if j < 5 else 0.0 for j in range(6)]
-    b = [j * R[j - 1] / 5 if j > 0 else 0.0 for j in range(6)]
-    A, B = [], []
-    for aj, bj in zip(a, b):
-        if aj > 0 or bj > 0:
-            A.append(aj)
-            B.append(bj)
-    k = 0.5 / H
-    for i in range(len(inv_a)):
-        s = inv_a[i]
-        if not s > 0:
-            continue
-        p0, p1, q0, q1, q2 = P[0, i], P[1, i], Q[0, i], Q[1, i], Q[2, i]
-        ga = (p0 - q0 * k, 0.5 * p1 - q1 * k, -q2 * k)
-        gb = (q0 * k, 0.5 * p0 + q1 * k, p1 + q2 * k)
-        for x, y in zip(ga, gb):
-            A += [-x * s, x * s]
-            B += [-y * s, y * s]
-    return A, B
+    R = np.maximum(R, axes.max(axis=2))                       # (n, 5): the merged speed rows' r_j
+    zero = np.zeros((len(H), 1))
+    A = [np.concatenate([(5 - np.arange(5)) * R / 5, zero], axis=1)]
+    B = [np.concatenate([zero, np.arange(1, 6) * R / 5], axis=1)]
+    k = (0.5 / H)[:, None]
+    p0, p1 = P[:, 0], P[:, 1]
+    s = np.where(inv_a > 0, inv_a, 0.0)
+    for ga, gb in ((p0 - q0 * k, q0 * k), (0.5 * p1 - q1 * k, 0.5 * p0 + q1 * k), (-q2 * k, p1 + q2 * k)):
+        A += [-ga * s, ga * s]
+        B += [-gb * s, gb * s]
+    return np.concatenate(A, axis=1), np.concatenate(B, axis=1)
 
 
 def _y_range(A, B, x, Y):
@@ -224,17 +218,26 @@ def _y_range(A, B, x, Y):
     for a, b in zip(A, B):
         r = 1.0 - a * x
         if b > 0:
-            hi = min(hi, r / b)
+            if r < hi * b:
+                hi = r / b
         elif b < 0:
-            lo = max(lo, r / b)
+            if r < lo * b:
+                lo = r / b
         elif r < 0:
-            lo = np.inf
+            lo = math.inf
     return lo, hi
 
 
 def _lp_max_x(A, B, X, Y):
-    """Largest x with some y in [0, Y] (x <= X) on all rows: by bisection on x (the Python form; the C
-    file solves the same LP by Seidel's method)."""
+    """Largest x <= X with some y in [0, Y] on all rows (the Python form of the C file's LP): at y = Y
+    the least bound of the rows with a > 0 when it is optimal (see ``fast_max_x`` there), else by
+    bisection on x (x = 0 is always feasible)."""
+    x, bb = X, 0.0
+    for a, b in zip(A, B):
+        if a > 0 and 1.0 - b * Y < x * a:
+            x, bb = (1.0 - b * Y) / a, b
+    if x >= 0 and bb <= 0 and all(a > 0 or a * x + b * Y <= 1.0 for a, b in zip(A, B)):
+        return x
     lo, hi = 0.0, X
     ylo, yhi = _y_range(A, B, hi, Y)
     if ylo <= yhi:
@@ -249,24 +252,24 @@ def _lp_max_x(A, B, X, Y):
 
 
 def _passes_python(g: _Grid, p: int, inv_a, inv_v2, inv_f2) -> np.ndarray:
+    """The passes of the C file in Python (where it is not built): the rows of all intervals at once
+    in numpy, the sequential passes over them as Python floats."""
     P, Q = g.bernstein(p)
     lo = g.base[p]
-    H, stop = g.H[lo:g.base[p + 1]], g.stop[lo:g.base[p + 1] + 1]
-    n = len(H)
-    c = np.zeros(n + 1)
-    rows = [None] * n
+    H, stop = g.H[lo:g.base[p + 1]], g.stop[lo:g.base[p + 1] + 1].tolist()
+    A, B = _rows(P, Q, H, inv_a, inv_v2, inv_f2)
+    A, B = A.tolist(), B.tolist()
+    n = len(A)
+    c = [0.0] * (n + 1)
     for k in range(n - 1, 0, -1):
-        if stop[k]:
-            continue
-        rows[k] = A, B = _rows(P[k], Q[k], H[k], inv_a, inv_v2, inv_f2)
-        c[k] = _lp_max_x(A, B, 1.0 / A[0] if A[0] > 0 else np.inf, c[k + 1])
-    w = np.zeros(n + 1)
+        if not stop[k]:
+            X = 1.0 / A[k][0] if A[k][0] > 0 else math.inf
+            c[k] = _lp_max_x(A[k], B[k], X, c[k + 1])
+    w = [0.0] * (n + 1)
     for k in range(n):
-        if k + 1 == n or stop[k + 1]:
-            continue
-        A, B = rows[k] if rows[k] is not None else _rows(P[k], Q[k], H[k], inv_a, inv_v2, inv_f2)
-        w[k + 1] = max(_y_range(A, B, w[k], c[k + 1])[1], 0.0)
-    return w
+        if not (k + 1 == n or stop[k + 1]):
+            w[k + 1] = max(_y_range(A[k], B[k], w[k], c[k + 1])[1], 0.0)
+    return np.array(w)
 
 
 def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None):
