@@ -374,3 +374,39 @@ def test_cli_trajectory_usage_errors(tmp_path):
         assert r.returncode == 2, (args, r.stderr)
         assert word in r.stderr
         assert r.stdout == ""
+
+
+def test_against_toppra_when_installed():
+    """TOPP-RA (a bench extra, absent in a plain test install) on the same curve in its knot
+    parameter, 32 grid points per segment: ours is within 1 % of its duration and keeps the limits."""
+    toppra = pytest.importorskip("toppra", reason="TOPP-RA is not installed (pip install 'toolpath[bench]')")
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    from toppra.interpolator import AbstractGeometricPath
+    c = Curve(wiggle(12, 2, seed=21))
+    vmax, amax = np.array([50.0, 40.0]), np.array([500.0, 400.0])
+
+    class KnotPath(AbstractGeometricPath):
+        def __call__(self, ss, order=0):
+            scalar = np.ndim(ss) == 0
+            ss = np.atleast_1d(np.asarray(ss, dtype=float))
+            seg = np.clip(np.searchsorted(c.knots, ss, side="right") - 1, 0, c.n_segments - 1)
+            out = c.segment_eval(seg, (ss - c.knots[seg]) / c.spans[seg], order) / \
+                (c.spans[seg] ** order)[:, None]
+            return out[0] if scalar else out
+
+        dof = property(lambda self: 2)
+        path_interval = property(lambda self: np.array([0.0, c.knots[-1]]))
+
+    toppra.setup_logging("WARNING")
+    grid = np.interp(np.linspace(0, c.n_segments, 32 * c.n_segments + 1), np.arange(c.n_segments + 1),
+                     c.knots)
+    grid[-1] = c.knots[-1]
+    inst = algo.TOPPRA([constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax])),
+                        constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]))],
+                       KnotPath(), gridpoints=grid, solver_wrapper="seidel")
+    theirs = inst.compute_trajectory(0, 0).duration
+    p = feed_profile(c, feed=float(np.linalg.norm(vmax)), vmax=vmax, amax=amax)
+    assert p.duration <= 1.01 * theirs
+    vr, ar, _ = dense_ratios(p)
+    assert vr <= 1 + 1e-12 and ar <= 1 + 1e-12

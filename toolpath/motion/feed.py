@@ -29,10 +29,11 @@ squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point
 very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion).
 
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
-width h, but where the motion rides an acceleration limit only one σ̈ is admissible at each point, and
-a σ̈ constant over an interval must stay O(h) below that boundary: the duration converges as O(h).
-``per_segment`` intervals per Catmull-Rom segment (default 16) came out 0.5–2 % above the limit of a
-fine grid, and at most 0.5 % above TOPP-RA's duration on the same curve at any grid we tried
+width h, but the largest admissible σ̈ changes along an interval, and one σ̈ for all of it must suit
+its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
+the same order, from the other side: it checks the limits at grid points only). ``per_segment``
+intervals per Catmull-Rom segment (default 16) came out 0.3–2 % above the limit of a fine grid, and
+within 1 % of TOPP-RA's duration on the same curve at 1 to 64 grid points per segment
 (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval (w is linear in σ), so the
 first and last interval of every piece are split into ``GRADED`` intervals halving toward the stop.
 
