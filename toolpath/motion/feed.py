@@ -31,11 +31,13 @@ very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly th
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
 width h, but the largest admissible σ̈ changes along an interval, and one σ̈ for all of it must suit
 its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
-the same order, from the other side: it checks the limits at grid points only). ``per_segment``
-intervals per Catmull-Rom segment (default 16) came out 0.3–2 % above the limit of a fine grid, and
-within 1 % of TOPP-RA's duration on the same curve at 1 to 64 grid points per segment
-(``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval (w is linear in σ), so the
-first and last interval of every piece are split into ``GRADED`` intervals halving toward the stop.
+the same order, from the other side: it checks the limits at grid points only). The constant grows
+with how much the parameter speed |C'(σ)| varies inside a segment (uneven edge lengths). With
+``per_segment`` intervals per Catmull-Rom segment (default 24) the duration came out 0.1–1 % above the
+limit of a fine grid, and within 0.5 % of TOPP-RA's duration on the same curve at 1 to 64 grid points
+per segment, in 2D and 3D (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
+(w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
+halving toward the stop.
 
 Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
 """
@@ -54,7 +56,7 @@ from toolpath.curve import Curve, join_pieces
 ABI = 5                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
 #: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
-PER_SEGMENT = 16
+PER_SEGMENT = 24
 
 _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed passes")
 if _LIB is not None:
