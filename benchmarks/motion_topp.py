@@ -16,12 +16,16 @@ ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid interval of each (
 from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the same from
 finite differences of positions at 1 kHz.
 
-Measured (2 shared cores, 16 intervals per segment; TOPP-RA 0.6.10, seidel solver):
+Measured at 10^4 waypoints (2 cores shared with other jobs, so CPU times vary by up to 2x from run to
+run; 24 intervals per segment; TOPP-RA 0.6.10, seidel solver):
 
     TOPP-RA grid/segment      1       2       4       8
-    duration ratio, 10^4    0.729   0.785   0.921   0.981     (ours / TOPP-RA)
-    CPU speed-up, 10^4      9.2x    21x     38x     79x
+    duration ratio          0.724   0.780   0.915   0.974     (ours / TOPP-RA)
+    CPU speed-up            7.9x    18x     39x     70x
     TOPP-RA violation       1.74    2.35    2.33    2.21      (ours: 1.0000 everywhere)
+
+At 16, 32 and 64 points per segment (100 and 1000 waypoints in 2D, 300 in 3D) TOPP-RA's duration is
+within 0.5 % of ours (ratio 0.993–1.005), at 5–100x our CPU time.
 """
 
 from __future__ import annotations
