@@ -25,7 +25,7 @@ run; 24 intervals per segment; TOPP-RA 0.6.10, seidel solver):
     TOPP-RA violation       1.74    2.35    2.33    2.21      (ours: 1.0000 everywhere)
 
 At 16, 32 and 64 points per segment (100 and 1000 waypoints in 2D, 300 in 3D) TOPP-RA's duration is
-within 0.5 % of ours (ratio 0.993–1.005), at 5–100x our CPU time.
+within 0.5 % of ours (ratio 0.993–1.005), at about 45x to 350x our CPU time.
 """
 
 from __future__ import annotations
