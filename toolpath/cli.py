@@ -15,12 +15,16 @@ from toolpath import pipeline
 from toolpath.errors import NotCertifiedError, ToolpathError, UsageError
 from toolpath.gcode.cli_glue import gcode_options
 from toolpath.io import INPUT_FORMATS, read_waypoints
-from toolpath.io.output import atomic_output
+from toolpath.io.output import STDOUT, Outputs, atomic_output
 from toolpath.waypoints import DEFAULT_MERGE_TOL
 
 OUTPUT_FORMATS = ("csv", "json", "svg", "bezier", "gcode")
 OUTPUT_BY_EXTENSION = {".csv": "csv", ".txt": "csv", ".json": "json", ".svg": "svg",
                        ".nc": "gcode", ".ngc": "gcode", ".gcode": "gcode", ".tap": "gcode"}
+#: Extensions of formats smooth does not write: refused rather than filled with CSV (``--to`` overrides).
+PICTURE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".gif", ".bmp", ".tif", ".tiff", ".webp", ".pdf", ".eps",
+                      ".ps")
+MESH_EXTENSIONS = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf", ".3mf", ".step", ".stp", ".dxf")
 
 
 class Group(click.Group):
@@ -40,6 +44,13 @@ class Group(click.Group):
         except MemoryError:
             click.echo("toolpath: error: out of memory", err=True)
             ctx.exit(1)
+        except OSError as exc:
+            if exc.filename is None or os.environ.get("TOOLPATH_DEBUG"):
+                raise
+            # A file the system refused us (rights, a full disk, a vanished directory): the user's to fix.
+            click.echo(f"toolpath: error: {exc.filename}: {(exc.strerror or 'cannot use it').lower()}",
+                       err=True)
+            ctx.exit(2)
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
         except Exception as exc:  # a bug: say so plainly; the traceback only on request
@@ -182,16 +193,28 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         raise UsageError(f"--step must be a positive number, got {step}")
     if tolerance is not None and not (tolerance > 0 and tolerance < float("inf")):
         raise UsageError(f"--tolerance must be a positive number, got {tolerance}")
-    if time_column is not None or rate is not None:
+    # Every output checked (and its temporary file made) before any work; committed together at the end.
+    fmt = output_format(output, to)
+    timed = time_column is not None or rate is not None
+    if timed and report_path is not None:
+        raise UsageError("--report does not apply to timed keyframes (nothing is certified there)")
+    outs = open_outputs(ctx, [("INPUT", input), ("--preamble", gcode["preamble"]),
+                              ("--postamble", gcode["postamble"])] + [("--obstacles", m) for m in obstacles])
+    if report_path == STDOUT and output in (None, STDOUT):
+        raise UsageError("--report -: standard output already carries the curve (no -o FILE); write the "
+                         "curve with -o FILE, or the report with --report FILE")
+    out = outs.add(output, "-o")
+    report = outs.add(report_path, "--report") if report_path is not None else None
+    if fmt == "gcode":
+        from toolpath.gcode.cli_glue import read_text_options
+        read_text_options(gcode)
+    if timed:
         from toolpath.keyframes import smooth_timed
-        timed_fmt = to or (OUTPUT_BY_EXTENSION.get(os.path.splitext(output)[1].lower())
-                           if output and output != "-" else None)
-        smooth_timed(lambda message: warn(ctx, message), input, output, timed_fmt, input_format, columns,
+        smooth_timed(lambda message: warn(ctx, message), input, out, fmt, input_format, columns,
                      alpha, closed, time_column, rate, decimals, count, step, tolerance,
                      gcode_params=ctx.params)
+        outs.commit()
         return
-    fmt = to or (OUTPUT_BY_EXTENSION.get(os.path.splitext(output)[1].lower()) if output and output != "-"
-                 else None) or "csv"
     from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
     obs, clearance = load_clearance(obstacles, clearance)
@@ -213,15 +236,15 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
-        write_gcode_output(output, prep, cert.pieces, gcode, ctx.params.get("tolerance"), decimals,
+        write_gcode_output(out, prep, cert.pieces, gcode, ctx.params.get("tolerance"), decimals,
                            _certification_status(cert))
-        _write_report(report_path, cert, prep)
+        _finish(outs, report, cert, prep)
         return
     if fmt == "bezier":
         from toolpath.io.polyline import write_bezier
-        with atomic_output(output) as stream:
+        with atomic_output(out) as stream:
             write_bezier(stream, cert.pieces, decimals)
-        _write_report(report_path, cert, prep)
+        _finish(outs, report, cert, prep)
         return
     bar = progress.for_cli(bool(quiet))
     try:
@@ -231,7 +254,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         pieces = sampling.pieces
         from toolpath.io import polyline
         progress.report(bar, "writing", 0, 1)
-        with atomic_output(output) as stream:
+        with atomic_output(out) as stream:
             if fmt == "csv":
                 polyline.write_polyline_csv(stream, sampling.points, decimals)
             elif fmt == "json":
@@ -245,7 +268,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     if sampling.last_step is not None and not quiet:
         click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.samples} samples, final "
                    f"step {sampling.last_step:.17g} (step {step:g})", err=True)
-    _write_report(report_path, cert, prep, length=sampling.length, samples=sampling.samples)
+    _finish(outs, report, cert, prep, length=sampling.length, samples=sampling.samples)
 
 
 def _certification_status(cert) -> str:
@@ -257,15 +280,40 @@ def _certification_status(cert) -> str:
         "NOT certified: " + "; ".join(getattr(cert, "notes", None) or ["a rule was ignored"])
 
 
-def _write_report(path, cert, prep, length=None, samples=None) -> None:
-    if path is None:
-        return
-    import json
+def output_format(output, to) -> str:
+    """smooth's output format: ``--to``, else OUT's extension, else csv.
 
-    from toolpath.report import make_report
-    with atomic_output(path) as stream:
-        json.dump(make_report(cert, prep, length=length, samples=samples), stream, indent=1)
-        stream.write("\n")
+    An extension naming a format smooth does not write (a picture, a mesh) is refused: filling
+    ``pic.png`` with CSV helps nobody."""
+    if to or not output or output == STDOUT:
+        return to or "csv"
+    ext = os.path.splitext(output)[1].lower()
+    if ext in PICTURE_EXTENSIONS:
+        raise UsageError(f"{output}: smooth does not draw pictures; use `toolpath plot INPUT -o {output}`, "
+                         "or give --to csv|json|svg|bezier|gcode to write that format under this name")
+    if ext in MESH_EXTENSIONS:
+        raise UsageError(f"{output}: smooth writes csv, json, svg, bezier or gcode, not a {ext[1:]} file; "
+                         "choose one with --to")
+    return OUTPUT_BY_EXTENSION.get(ext, "csv")
+
+
+def open_outputs(ctx, inputs) -> Outputs:
+    """The run's outputs; whatever ends the command before ``commit`` removes their temporary files."""
+    outs = Outputs([(label, path) for label, path in inputs if path is not None])
+    ctx.call_on_close(outs.abort)
+    return outs
+
+
+def _finish(outs, report, cert, prep, length=None, samples=None) -> None:
+    """Write the report (when asked for), then put every output in place at once."""
+    if report is not None:
+        import json
+
+        from toolpath.report import make_report
+        with atomic_output(report) as stream:
+            json.dump(make_report(cert, prep, length=length, samples=samples), stream, indent=1)
+            stream.write("\n")
+    outs.commit()
 
 
 @cli.command()
@@ -333,6 +381,8 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
     if output == "-" and not to:
         raise UsageError("-o - writes the picture to stdout: say which format with --to png|svg")
     fmt = plotting.format_for(output, to)
+    outs = open_outputs(ctx, [("INPUT", input)] + [("--obstacles", m) for m in obstacles])
+    out = outs.add(output, "-o", binary=True)
     alphas = plotting.parse_alphas(compare_alpha) if compare_alpha is not None else []
     plotting.require_matplotlib()
     bar = progress.for_cli(quiet)
@@ -375,14 +425,18 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
             scene.regions = plotting.regions_of(curves)
         scene.subtitle = plotting.describe(scene, view)
         fig = plotting.draw(scene, view, progress=bar)
-        with atomic_output(output, binary=True) as stream:
+        with atomic_output(out, binary=True) as stream:
             plotting.save(fig, stream, fmt, view)
+        outs.commit()
     finally:
         if bar is not None:
             bar.close()
 
 
 def main():
+    from toolpath.io.output import guard_std_streams, install_signal_handlers
+    guard_std_streams()           # before anything opens a file: 0, 1, 2 must not be handed out
+    install_signal_handlers()     # SIGINT/TERM/HUP: temporary files removed, exit 128 + signal
     _single_threaded_blas()
     cli(prog_name="toolpath")
 

@@ -78,11 +78,15 @@ def parse_envelope(text: str | None):
     return tuple(parts)
 
 
-def _read(path):
-    if path is None:
-        return None
-    with open(path, encoding="utf-8") as fh:
-        return fh.read()
+def _read(path, option):
+    from toolpath.io.output import read_option_text
+    return read_option_text(path, option)
+
+
+def read_text_options(opts: dict) -> None:
+    """Read --preamble and --postamble once up front, so a bad one is refused before any work."""
+    _read(opts["preamble"], "--preamble")
+    _read(opts["postamble"], "--postamble")
 
 
 def settings_from(opts: dict, tolerance, decimals, input_units: str | None, header: dict):
@@ -100,8 +104,8 @@ def settings_from(opts: dict, tolerance, decimals, input_units: str | None, head
         header.setdefault("defaults", []).append("tolerance")
     return GcodeSettings(dialect=opts["dialect"], units=units, decimals=decimals, feed=opts["feed"],
                          plunge_feed=opts["plunge_feed"], safe_z=opts["safe_z"],
-                         line_numbers=opts["line_numbers"], preamble=_read(opts["preamble"]),
-                         postamble=_read(opts["postamble"]), spindle=opts["spindle"],
+                         line_numbers=opts["line_numbers"], preamble=_read(opts["preamble"], "--preamble"),
+                         postamble=_read(opts["postamble"], "--postamble"), spindle=opts["spindle"],
                          tolerance=tolerance,
                          motion="arcs" if opts["arcs"] else "splines" if opts["splines"] else "lines",
                          envelope=parse_envelope(opts["envelope"]), header=header)
