@@ -410,10 +410,11 @@ def draw(scene: Scene, view: str = "xy", size=(9.0, 6.0), dpi: int = 100, progre
         ax.tick_params(labelsize=8)
     ax.grid(True, color="#eeeeee", lw=0.6, zorder=-1)
     ax.set_axisbelow(True)
+    # parse_math=False: a title or file name is text, not mathtext ('$' in either made matplotlib fail).
     if scene.title:
-        fig.suptitle(scene.title, x=0.07, ha="left", y=0.975, fontsize=11)
+        fig.suptitle(scene.title, x=0.07, ha="left", y=0.975, fontsize=11, parse_math=False)
     if scene.subtitle:
-        fig.text(0.07, 0.925, scene.subtitle, fontsize=8.5, color="#444444")
+        fig.text(0.07, 0.925, scene.subtitle, fontsize=8.5, color="#444444", parse_math=False)
     fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.73, 0.90), fontsize=8,
                frameon=False)
     _progress.report(progress, "drawing", total_curves, total_curves)
