@@ -153,7 +153,8 @@ def cli():
 @cli.command()
 @click.argument("input", metavar="INPUT")
 @click.option("-o", "--output", metavar="OUT", default=None,
-              help="Output file; '-' or absent: stdout. Written atomically (temporary file, then rename).")
+              help="Output file; '-' or absent: stdout. Checked before any work (never the input, a directory "
+                   "or a device); written atomically (temporary file, then rename).")
 @click.option("--to", "to", type=click.Choice(OUTPUT_FORMATS), default=None,
               help="Output format (default: from OUT's extension, else csv). 'bezier' writes the curve "
                    "itself as JSON.")
@@ -179,7 +180,8 @@ def cli():
                 "Bounding regions of non-adjacent segments overlap (§5 global rule): subdivide the "
                 "offending edges (every waypoint stays) until certified, exit 4, or go on uncertified.")
 @click.option("--report", "report_path", metavar="FILE.json", default=None,
-              help="Write the certification report (the keys of `check --json`) to FILE, atomically.")
+              help="Write the certification report (the keys of `check --json`) to FILE, atomically, "
+                   "together with OUT; '-': stdout (the curve then needs -o FILE).")
 @gcode_options
 @clearance_options
 @click.pass_context
