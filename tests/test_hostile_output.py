@@ -145,17 +145,27 @@ def test_report_on_stdout_with_the_curve_in_a_file(work):
     ("in.csv/x.csv", "in.csv/x.csv"),
     ("loop", "symbolic links"),
     ("a" * 300 + ".csv", "too long"),
-    ("/dev/null", "/dev/null"),
-    ("fifo", "fifo"),
+    ("null", "null: is not a regular file"),
+    ("fifo", "fifo: is not a regular file"),
 ])
 def test_paths_refused(work, path, words):
     (work / "sub").mkdir()
     os.symlink("loop", work / "loop")
     os.mkfifo(work / "fifo")
+    if path == "null":
+        make_null_device(work / "null")
     for option in ("-o", "--report"):
         args = ["-o", "x.csv", "--report", path] if option == "--report" else ["-o", path]
         refused(work, "smooth", "in.csv", *FAST, *args, names=words)
-    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def make_null_device(path: Path) -> None:
+    """A private node of the null device (1, 3). Never /dev/null itself: code with the bug this tests
+    for, run as root, replaces the device node with a regular file, for every process on the machine."""
+    try:
+        os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    except (PermissionError, AttributeError):
+        pytest.skip("cannot make a device node here (needs root)")
 
 
 def test_read_only_file_refused(work):
@@ -272,7 +282,8 @@ def test_closed_stdout(work):
 def test_plot_outputs_checked_like_smooth(work):
     pytest.importorskip("matplotlib")
     refused(work, "plot", "in.csv", "--closed", "-o", "in.csv", "--to", "png", names="in.csv")
-    refused(work, "plot", "in.csv", "--closed", "-o", "/dev/null", "--to", "png", names="/dev/null")
+    os.mkfifo(work / "fifo")
+    refused(work, "plot", "in.csv", "--closed", "-o", "fifo", "--to", "png", names="fifo")
     refused(work, "plot", "in.csv", "--closed", "-o", "nodir/p.png", names="nodir")
 
 
