@@ -262,9 +262,10 @@ def test_latin1_preamble_is_bad_input_naming_file_and_line(work, option):
     assert not (work / "out.nc").exists()
 
 
-def test_closed_stdin_with_input_from_stdin(work):
-    refused(work, "smooth", "-", *FAST, "-o", "x.csv", names="standard input is closed",
-            preexec_fn=lambda: os.close(0))
+@pytest.mark.parametrize("command", [("smooth", "-", *FAST, "-o", "x.csv"), ("check", "-"),
+                                     ("plot", "-", "-o", "x.png")])
+def test_closed_stdin_with_input_from_stdin(work, command):
+    refused(work, *command, names="INPUT -: standard input is closed", preexec_fn=lambda: os.close(0))
 
 
 def test_closed_stdout(work):

@@ -333,7 +333,10 @@ def check(ctx, input, input_format, columns, alpha, closed, merge_tol, quiet, as
     """
     import json
 
+    from toolpath.io.output import require_stdin
     from toolpath.report import make_report, summary_text
+    if input == STDOUT:
+        require_stdin("INPUT")
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
     cert = pipeline.certify_as_given(prep)   # the curve as given: no repairs (obstacles below)
     obs, clearance = load_clearance(obstacles, clearance)

@@ -70,6 +70,12 @@ def _fd_open(fd: int) -> bool:
     return True
 
 
+def require_stdin(label: str) -> None:
+    """Refuse ``label -`` when standard input was closed (``<&-``)."""
+    if sys.stdin is None or not _fd_open(0):
+        raise UsageError(f"{label} -: standard input is closed; give a file name")
+
+
 class Output:
     """One output of a run: standard output, or a file written to ``tmp`` and renamed onto ``target``."""
 
@@ -129,8 +135,7 @@ class Outputs:
             if path is None:
                 continue
             if path == STDOUT:
-                if sys.stdin is None or not _fd_open(0):
-                    raise UsageError(f"{label} -: standard input is closed; give a file name")
+                require_stdin(label)
                 st = _stat_or_none(None, fd=0)
                 if st is not None and stat.S_ISREG(st.st_mode):
                     self._inputs.append(("standard input", "", (st.st_dev, st.st_ino)))
