@@ -125,6 +125,17 @@ def test_report_on_stdout_with_the_curve_on_stdout(work):
     refused(work, "smooth", "in.csv", *FAST, "-o", "-", "--report", "-", names="--report -")
 
 
+def test_stdout_redirected_to_an_output_or_the_input(work):
+    for args, name in ((("-o", "out.csv", "--report", "-"), "out.csv"),
+                       (("--report", "r.json"), "r.json")):
+        with open(work / name, "ab") as fh:               # `>> FILE`: the file keeps its bytes
+            refused(work, "smooth", "in.csv", *FAST, *args, names=name, stdin=None,
+                    preexec_fn=lambda fd=fh.fileno(): os.dup2(fd, 1))
+    with open(work / "in.csv", "ab") as fh:
+        refused(work, "smooth", "in.csv", *FAST, names="redirected to the input in.csv",
+                preexec_fn=lambda fd=fh.fileno(): os.dup2(fd, 1))
+
+
 def test_report_on_stdout_with_the_curve_in_a_file(work):
     proc = run("smooth", "in.csv", *FAST, "-o", "new.csv", "--report", "-", cwd=work)
     assert proc.returncode == 0, proc.stderr

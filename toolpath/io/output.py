@@ -168,6 +168,14 @@ class Outputs:
                                  f"{other.option}; write one of them to a file")
             if sys.stdout is None or not _fd_open(1):
                 raise UsageError(f"{option} -: standard output is closed; give {option} FILE")
+            st = _stat_or_none(None, fd=1)
+            out.identity = (st.st_dev, st.st_ino) if st is not None and stat.S_ISREG(st.st_mode) else None
+            for name, _, ident in self._inputs:
+                if out.identity is not None and out.identity == ident:
+                    # `toolpath smooth in.csv > in.csv`: the shell has emptied the input already.
+                    raise UsageError(f"{option} -: standard output is redirected to the input {name}; "
+                                     "write to another file")
+            self._refuse_same(out, out.identity, None)
             self.outputs.append(out)
             return out
         if path.endswith(os.sep) or (os.altsep and path.endswith(os.altsep)):
@@ -193,12 +201,7 @@ class Outputs:
             if (identity is not None and identity == ident) or (real and real == target):
                 what = "the input" if name == "standard input" else f"the input {name}"
                 raise UsageError(f"{path}: is {what}; refusing to overwrite it (write to another file)")
-        for other in self.outputs:
-            if other.is_stdout:
-                continue
-            if other.target == target or (identity is not None and identity == other.identity):
-                raise UsageError(f"{path}: {option} names the same file as {other.option} "
-                                 f"({other.path}); give them different names")
+        self._refuse_same(out, identity, target)
         directory = os.path.dirname(target) or "."
         try:
             dst = os.stat(directory)
@@ -221,6 +224,20 @@ class Outputs:
             _LIVE.add(out.tmp)
         self.outputs.append(out)
         return out
+
+    def _refuse_same(self, out: Output, identity, target) -> None:
+        """Two outputs of one file: the second rename would drop the first (``> out.csv`` included)."""
+        for other in self.outputs:
+            same = (identity is not None and identity == other.identity) or \
+                (target is not None and other.target == target)
+            if not same:
+                continue
+            if out.is_stdout or other.is_stdout:
+                file = other if out.is_stdout else out
+                raise UsageError(f"{file.path}: standard output is redirected to this file, which "
+                                 f"{file.option} replaces; give them different files")
+            raise UsageError(f"{out.path}: {out.option} names the same file as {other.option} "
+                             f"({other.path}); give them different names")
 
     def commit(self) -> None:
         """Rename every written temporary file onto its target; an output never written is dropped."""
