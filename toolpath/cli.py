@@ -1,7 +1,8 @@
 """The command line: parse options, call the library, map errors to exit codes (DESIGN.md).
 
 Exit codes: 0 done; 2 usage error; 3 bad input; 4 not certified (policy ``error``, or ``check`` found a
-violation); 1 only for a bug. Messages go to stderr; stdout carries only the output.
+violation); 1 only for a bug; 128 + n stopped by signal n (``toolpath.io.output``). Messages go to stderr;
+stdout carries only the output.
 """
 
 from __future__ import annotations
