@@ -56,11 +56,13 @@ def machine_limits(machine, dim: int, units: str | None, feed_per_min: float | N
     return feed, vmax, amax
 
 
-def smooth_trajectory(load_prepared, warn, output, machine_spec, rate, decimals, corners, overlaps,
-                      report_path, gcode: dict, obstacles=None, clearance=None, conflicts=()) -> None:
+def smooth_trajectory(load_prepared, warn, output, out, machine_spec, rate, decimals, corners, overlaps,
+                      report, gcode: dict, obstacles=None, clearance=None, conflicts=()) -> None:
     """Certify the path (as ``smooth`` does), plan the time-optimal feed profile for the machine and
-    write its trajectory at ``rate`` Hz. ``load_prepared()`` reads the input (Prepared); ``conflicts``:
-    names of options given that do not apply (a usage error)."""
+    write its trajectory at ``rate`` Hz. ``load_prepared()`` reads the input (Prepared); ``output`` is
+    the -o name (its extension picks the format), ``out`` and ``report`` the run's
+    :class:`~toolpath.io.output.Output` entries (the caller commits them); ``conflicts``: names of
+    options given that do not apply (a usage error)."""
     from toolpath import pipeline
     from toolpath.io.output import atomic_output
     from toolpath.keyframes import write_rows
@@ -96,15 +98,15 @@ def smooth_trajectory(load_prepared, warn, output, machine_spec, rate, decimals,
         raise UsageError(str(exc)) from None
     if kind == "gcode":
         from toolpath.gcode.cli_glue import write_timed_output
-        write_timed_output({"gcode": gcode, "decimals": decimals}, output, rows[:, 0],
+        write_timed_output({"gcode": gcode, "decimals": decimals}, out, rows[:, 0],
                            rows[:, 1:1 + dim], prep.waypoints.source, units, prep.alpha)
     else:
-        with atomic_output(output) as stream:
+        with atomic_output(out) as stream:
             write_rows(stream, rows, column_names(dim), kind, prep.alpha, decimals)
-    if report_path is not None:
+    if report is not None:
         import json
 
         from toolpath.report import make_report
-        with atomic_output(report_path) as stream:
+        with atomic_output(report) as stream:
             json.dump(make_report(cert, prep, length=profile.length, samples=len(rows)), stream, indent=1)
             stream.write("\n")
