@@ -19,9 +19,25 @@ import numpy as np
 MAX_COORDINATE = 1e150
 
 
+#: Below this length a row's squares may be subnormal (fewer digits) or 0: such rows are recomputed scaled.
+_TINY_LENGTH = 2.0 ** -450
+
+
 def edge_lengths(vectors: np.ndarray) -> np.ndarray:
-    """Euclidean lengths of the rows of ``vectors`` (shape ``(m, d)``)."""
-    return np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+    """Euclidean lengths of the rows of ``vectors`` (shape ``(m, d)``).
+
+    Rows so short that their squares underflow (below about 1e-135) are scaled by a power of two first,
+    which is exact: a waypoint 1e-200 from the next is that far, not coincident. Coordinates are at
+    most 1e150 (:data:`MAX_COORDINATE`), so the squares of the others never overflow."""
+    out = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+    if len(out) and out.min() < _TINY_LENGTH:
+        rows = np.flatnonzero(out < _TINY_LENGTH)
+        v = np.asarray(vectors, dtype=float)[rows]
+        big = np.abs(v).max(axis=1)
+        _, e = np.frexp(np.where(big > 0, big, 1.0))
+        w = np.ldexp(v, -e[:, None])                              # largest component in [½, 1)
+        out[rows] = np.ldexp(np.sqrt(np.einsum("ij,ij->i", w, w)), e)
+    return out
 
 
 def _combine(E: np.ndarray, own: np.ndarray, other: np.ndarray, outer: np.ndarray, shift: int):
