@@ -51,6 +51,60 @@ MAX_INSERT_FACTOR = 8            # ... or when more than this many times the way
 LOCAL_TOL = 1e-12                # relative to the edge: rounding, not geometry
 
 
+# --- the frame of certification ------------------------------------------------------------------------
+#: Coordinates whose largest magnitude lies in [2^-FRAME_WINDOW, 2^FRAME_WINDOW] are certified as given.
+#: There every predicate's highest power of a length (the fourth: |a|²|b|² of two edges, the
+#: segment-distance determinant, the mesh face normal's square) stays far from overflow (about 1e122 at
+#: most) and, for edges down to the default merge tolerance, from underflow.
+FRAME_WINDOW = 100
+#: Edges shorter than this (input units) are refused: rounding near the subnormal range, absolute and
+#: not relative, would exceed the bounds' rounding allowance (``bounds.SAFETY`` of the edge).
+MIN_EDGE = 2.0 ** -1000
+
+
+class MagnitudeError(ValueError):
+    """Waypoints that cannot be certified in double precision; ``index``: the offending waypoint."""
+
+    def __init__(self, message: str, index: int):
+        super().__init__(message)
+        self.index = int(index)
+
+
+def frame_exponent(points: np.ndarray) -> int:
+    """The power of two ``k`` by which the points are certified: 0 when their largest magnitude is within
+    the window, else the even ``k`` that brings it into [½, 2).
+
+    Outside the window every predicate runs on ``points · 2^k``. Scaling by a power of two is exact (no
+    digit changes, unlike a translation) and even ``k`` keeps ``√`` exact too, so each sum, product,
+    quotient and square root — hence each comparison of the certifier, all homogeneous in the lengths —
+    is the one of the input, scaled: the proof in that frame is a proof of the input's curve, and no
+    predicate overflows (coordinates up to 1e150) or loses digits to subnormal numbers (down to any
+    magnitude). Lengths found there are scaled back by ``2^−k``, exactly, into the input's units.
+    """
+    P = np.asarray(points, dtype=float)
+    M = float(np.abs(P).max()) if P.size else 0.0
+    if not (np.isfinite(M) and M > 0) or 2.0 ** -FRAME_WINDOW <= M <= 2.0 ** FRAME_WINDOW:
+        return 0
+    _, e = np.frexp(M)                              # M in [2^(e−1), 2^e)
+    return -(e - (e % 2))                           # even: M · 2^k in [½, 2)
+
+
+def to_frame(points: np.ndarray, k: int) -> np.ndarray:
+    """``points · 2^k``, refusing (:class:`MagnitudeError`) points that this would change: scaled down,
+    a coordinate about 10^−300 times smaller than the largest would become subnormal and lose digits."""
+    P = np.asarray(points, dtype=float)
+    Q = np.ldexp(P, k)
+    if k < 0:
+        lost = np.ldexp(Q, -k) != P
+        if lost.any():
+            row, col = map(int, np.argwhere(lost)[0])
+            raise MagnitudeError(f"coordinate {col + 1} of waypoint {row}, {P[row, col]:g}, is too small "
+                                 f"beside the largest magnitude {float(np.abs(P).max()):g} to be certified "
+                                 "in double precision (its digits are below the range of the scaled frame)",
+                                 row)
+    return Q
+
+
 # --- the rules, vectorized over segments / vertices ------------------------------------------------------
 def vertex_angles(points: np.ndarray, closed: bool, vertices=None) -> tuple[np.ndarray, np.ndarray]:
     """Angle at vertices between their two edges: ``(vertex indices, angles in radians)``.
@@ -78,8 +132,13 @@ def corner_violations(points: np.ndarray, closed: bool, chunk: int = 1 << 18) ->
 
     A vertex can only violate where cos θ = a·b / (|a||b|) is at least about ½: that cheap test (with a
     margin far beyond rounding) picks the candidates chunk by chunk, and only they get the exact angle.
+    Computed in the frame of :func:`frame_exponent` (angles do not depend on it): at 1e80 the products
+    ``|a|²|b|²`` would overflow and every corner would pass.
     """
     P = np.asarray(points, dtype=float)
+    k = frame_exponent(P)
+    if k:
+        P = to_frame(P, k)
     n = len(P)
     first, stop = (0, n) if closed else (1, n - 1)
     found = []
@@ -714,11 +773,13 @@ def _near_crossing(pairs: np.ndarray, crossing: np.ndarray) -> np.ndarray:
     return near
 
 
-def _pair_text(cert, pairs, limit=5) -> str:
+def _pair_text(cert, pairs, wp=None, limit=5) -> str:
     parts = []
     for i, j in pairs[:limit]:
         wi, wj = cert.segment_origin(int(i)), cert.segment_origin(int(j))
-        parts.append(f"segments {i} and {j} (waypoints {_wp(wi)} and {_wp(wj)})")
+        where = (f"waypoints {_wp(wi)} and {_wp(wj)}" if wp is None else
+                 f"{' to '.join(map(wp, wi))} and {' to '.join(map(wp, wj))}")
+        parts.append(f"segments {i} and {j} ({where})")
     more = f" and {len(pairs) - limit} more" if len(pairs) > limit else ""
     return ", ".join(parts) + more
 
@@ -729,7 +790,7 @@ def _wp(pair) -> str:
 
 def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "report",
             overlaps: str = "report", origin=None, max_rounds: int = MAX_ROUNDS,
-            allow_crossings: bool = False, corners_found=None) -> Certificate:
+            allow_crossings: bool = False, corners_found=None, lines=None) -> Certificate:
     """Certify the path through ``points`` (distinct consecutive waypoints), applying the policies.
 
     ``corners``: ``split`` (pieces meeting at exact-stop corners), ``error`` (raise), ``ignore`` (go on,
@@ -743,14 +804,49 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     the curve must cross there too. Such pairs are then not an error: they are kept in
     ``crossing_pairs`` and reported, the overlaps within one segment of them are left alone (refining
     cannot separate them), and the certificate covers every other rule and pair. ``corners_found``: what
-    :func:`corner_violations` returns for these points, when the caller has it already.
+    :func:`corner_violations` returns for these points, when the caller has it already. ``lines``: the
+    input line of every input waypoint (0: unknown), for the messages.
+
+    The local rule (Theorem 2; only α ≠ ½ can fail it) follows ``overlaps``: ``error`` raises, the other
+    policies go on, uncertified (no refinement is attempted for it). An uncertified result of the
+    ``ignore``/``refine`` policies carries a first note naming what was not certified.
+
+    Coordinates far from ordinary magnitudes are certified in an exactly scaled frame
+    (:func:`frame_exponent`); the certificate's path and lengths are in the input's units.
     """
     if corners not in CORNER_POLICIES:
         raise UsageError(f"corners policy must be one of {', '.join(CORNER_POLICIES)}, got {corners!r}")
     if overlaps not in OVERLAP_POLICIES:
         raise UsageError(f"overlaps policy must be one of {', '.join(OVERLAP_POLICIES)}, got {overlaps!r}")
     P = np.asarray(points, dtype=float)
+    k = frame_exponent(P)
+    if k > 0:                              # tiny: the output curve's rounding is absolute near 1e-308
+        L = edge_lengths(np.diff(np.vstack([P, P[:1]]) if closed else P, axis=0))
+        short = np.flatnonzero(L < MIN_EDGE)
+        if len(short):
+            i = int(short[0])
+            raise MagnitudeError(f"waypoints {i} and {(i + 1) % len(P)} are {L[i]:g} apart, below "
+                                 f"{MIN_EDGE:.3g}: too close to the range of subnormal numbers to be "
+                                 "certified in double precision", (i + 1) % len(P))
+    if k:
+        Q = to_frame(P, k)
+        cert = _certify(Q, alpha, closed, corners, overlaps, origin, max_rounds, allow_crossings,
+                        corners_found, lines, k)
+        # Back to the input's units, exactly (powers of two): an unchanged path is the input itself.
+        path = cert.path
+        points_out = P if path.points is Q else np.ldexp(path.points, -k)
+        cert.path = Path(points_out, path.alpha, path.closed, breaks=path.breaks, check=False)
+        cert.max_deviation_bound = float(np.ldexp(cert.max_deviation_bound, -k))
+        return cert
+    return _certify(P, alpha, closed, corners, overlaps, origin, max_rounds, allow_crossings,
+                    corners_found, lines, 0)
+
+
+def _certify(P, alpha, closed, corners, overlaps, origin, max_rounds, allow_crossings, corners_found,
+             lines, k) -> Certificate:
+    """:func:`certify` on points ``P`` in the frame ``2^k`` (lengths in messages are scaled back)."""
     origin = np.arange(len(P)) if origin is None else np.asarray(origin, dtype=np.intp)
+    wp = _waypoint_namer(lines)
     cert = Certificate(float(alpha), bool(closed))
     if alpha < 0.5:
         cert.notes.append(f"alpha {alpha:g} < 1/2: the distance of the curve to its polygon is unbounded in "
@@ -761,8 +857,9 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     at, ang = corner_violations(P, closed) if corners_found is None else corners_found
     cert.corner_violations = [(int(origin[v]), float(x)) for v, x in zip(at, ang)]
     if len(at) and corners == "error":
-        raise NotCertifiedError(f"{len(at)} corner{'s' if len(at) > 1 else ''} at or below 60°: " +
-                                ", ".join(f"waypoint {origin[v]} ({np.degrees(x):.1f}°)"
+        raise NotCertifiedError(f"{len(at)} corner{'s' if len(at) > 1 else ''} at or below 60° (adjacent "
+                                "rule, §5): " +
+                                ", ".join(f"{wp(origin[v])} ({np.degrees(x):.1f}°)"
                                           for v, x in list(zip(at, ang))[:8]) +
                                 ("" if len(at) <= 8 else f" and {len(at) - 8} more"))
     split = corners == "split" and len(at) > 0
@@ -784,7 +881,7 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
         cert.rounds = round_
         if len(crossing) and overlaps in ("refine", "error") and not allow_crossings:
             raise NotCertifiedError("the control polygon touches or crosses itself, so no refinement can "
-                                    "separate the curve: " + _pair_text(cert, crossing))
+                                    "separate the curve: " + _pair_text(cert, crossing, wp))
         if allow_crossings and len(crossing):
             cert.crossings_allowed = True
             over = over[~_near_crossing(over, crossing)]
@@ -796,13 +893,14 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
             break
         if round_ == max_rounds or cert.inserted_points + len(todo) > budget:
             raise NotCertifiedError(f"bounding regions still overlap after {round_} refinement rounds "
-                                    f"({cert.inserted_points} points inserted): " + _pair_text(cert, over))
+                                    f"({cert.inserted_points} points inserted): " + _pair_text(cert, over, wp))
         lengths = edge_lengths(P[(todo + 1) % len(P)] - P[todo])
         if lengths.min() <= REFINE_FLOOR * scale:
             raise NotCertifiedError(
                 f"bounding regions still overlap where refinement has reached edges of "
-                f"{lengths.min():.3g} ({cert.inserted_points} points inserted in {round_} rounds): "
-                + _pair_text(cert, over if len(over) else np.array(joins_failed + adjacent_failed)))
+                f"{np.ldexp(lengths.min(), -k):.3g} ({cert.inserted_points} points inserted in {round_} "
+                "rounds): " + _pair_text(cert, over if len(over) else np.array(joins_failed + adjacent_failed),
+                                         wp))
         n_new = len(P) + len(todo)                      # one midpoint per halved edge
         m_new = n_new if open_closed else n_new - 1
         changed = _changed_after(todo, m_new, open_closed)
@@ -818,10 +916,55 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
         cert.notes.append("the path crosses itself (" + _pair_text(cert, cert.crossing_pairs) + "); the "
                           "curve crosses there too. Allowed for a path among obstacles: those pairs are "
                           "exempt from the global rule, clearance is certified")
+    if cert.local and overlaps == "error":
+        raise NotCertifiedError(_local_text(cert, wp))
     if len(cert.overlap_pairs) and overlaps == "error":
         raise NotCertifiedError("bounding regions of non-adjacent segments overlap (paper §5 global rule): "
-                                + _pair_text(cert, cert.overlap_pairs))
+                                + _pair_text(cert, cert.overlap_pairs, wp))
     if (cert.joins_failed or cert.adjacent_failed) and overlaps == "error":
         raise NotCertifiedError("adjacent segments are not certified free of crossings: "
-                                + _pair_text(cert, np.array(cert.joins_failed + cert.adjacent_failed)))
+                                + _pair_text(cert, np.array(cert.joins_failed + cert.adjacent_failed), wp))
+    if not cert.certified and "report" not in (corners, overlaps):
+        reasons = _reasons(cert, wp)
+        if reasons:                     # first: the CLI's warning and the G-code header quote the notes
+            cert.notes.insert(0, "; ".join(reasons))
     return cert
+
+
+def _waypoint_namer(lines):
+    """``wp(w)``: "waypoint w (line N)" for input waypoint ``w`` ("an inserted point" for −1 / None)."""
+    def wp(w) -> str:
+        if w is None or w < 0:
+            return "an inserted point"
+        line = int(lines[w]) if lines is not None and w < len(lines) and lines[w] else 0
+        return f"waypoint {w}" + (f" (line {line})" if line else "")
+    return wp
+
+
+def _segment_text(cert, g: int, wp) -> str:
+    a, b = cert.segment_origin(int(g))
+    return f"segment {int(g)} from {wp(a)} to {wp(b)}"
+
+
+def _local_text(cert, wp, limit: int = 5) -> str:
+    more = f" and {len(cert.local) - limit} more" if len(cert.local) > limit else ""
+    return ("local rule (Theorem 2) fails: interior Bézier points project outside B0→B3, so the curve may "
+            "cusp or loop, on " + ", ".join(_segment_text(cert, g, wp) for g in cert.local[:limit]) + more)
+
+
+def _reasons(cert, wp) -> list:
+    """What keeps ``cert`` from being certified, one phrase per rule (the CLI's warning quotes them)."""
+    out = []
+    if cert.local:
+        out.append(_local_text(cert, wp))
+    if cert.corner_violations and not cert.corners_split:
+        out.append(f"{len(cert.corner_violations)} corner(s) at or below 60° left unsplit (adjacent rule, "
+                   "§5): " + ", ".join(f"{wp(w)} ({np.degrees(x):.1f}°)" for w, x in cert.corner_violations[:5]))
+    if len(cert.overlap_pairs):
+        out.append("bounding regions overlap (global rule, §5): " + _pair_text(cert, cert.overlap_pairs, wp))
+    if len(cert.crossing_pairs) and not cert.crossings_allowed:
+        out.append("the control polygon crosses itself: " + _pair_text(cert, cert.crossing_pairs, wp))
+    failed = cert.joins_failed + cert.adjacent_failed
+    if failed:
+        out.append("adjacent segments not certified apart (hull test): " + _pair_text(cert, np.array(failed), wp))
+    return out

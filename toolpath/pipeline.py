@@ -75,12 +75,20 @@ def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
     """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (zero
     or extreme edges) is an input error."""
     from toolpath.certify import certify
-    from toolpath.report import input_origin
+    from toolpath.report import input_lines, input_origin
     try:
         return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
-                       origin=input_origin(prep), corners_found=corners_found)
+                       origin=input_origin(prep), corners_found=corners_found, lines=input_lines(prep)[1])
     except ValueError as exc:
-        raise InputError(str(exc), prep.waypoints.source) from None
+        raise input_error(exc, prep) from None
+
+
+def input_error(exc: ValueError, prep: Prepared) -> InputError:
+    """The InputError (exit 3) for a curve that cannot be built or certified, naming the line of the
+    waypoint when the error says which (:class:`toolpath.certify.MagnitudeError`)."""
+    index = getattr(exc, "index", None)
+    line = prep.waypoints.line_of(index) if index is not None else None
+    return InputError(str(exc), prep.waypoints.source, line)
 
 
 def certify_as_given(prep: Prepared, obstacles=None, clearance: float | None = None):
