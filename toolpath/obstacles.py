@@ -18,6 +18,7 @@ import os
 import numpy as np
 from scipy.spatial import cKDTree
 
+from toolpath.curve import MAX_COORDINATE, edge_lengths
 from toolpath.errors import InputError
 
 # Pairs evaluated per block in the exact distance (bounds the size of the temporaries).
@@ -26,6 +27,16 @@ _BLOCK = 1 << 17
 
 def _dot(a, b):
     return np.einsum("ij,ij->i", a, b)
+
+
+def _frame(*arrays) -> int:
+    """The power of two by which these coordinates are measured (``toolpath.certify.frame_exponent``):
+    0 at ordinary magnitudes; elsewhere the distances below, whose determinants and face normals are
+    fourth powers of lengths (overflowing from about 1e77, subnormal below about 1e-77), are computed on
+    coordinates scaled exactly into [½, 2) and the distances scaled back."""
+    from toolpath.certify import frame_exponent
+    big = max((float(np.abs(a).max()) for a in arrays if np.size(a)), default=0.0)
+    return frame_exponent(np.array([big]))
 
 
 def lift3(points: np.ndarray) -> np.ndarray:
@@ -134,13 +145,16 @@ class Obstacles:
             raise ValueError("no triangles")
         if not np.isfinite(T).all():
             raise ValueError("mesh coordinates must be finite")
+        if np.abs(T).max() > MAX_COORDINATE:
+            raise ValueError(f"mesh coordinates must lie within ±{MAX_COORDINATE:g}")
         self.triangles = T
         self.names = list(names or ["<mesh>"])
         self.mesh_of_triangle = (np.zeros(len(T), dtype=np.intp) if mesh_of_triangle is None
                                  else np.asarray(mesh_of_triangle, dtype=np.intp))
         self.watertight = list(watertight if watertight is not None else [False] * len(self.names))
         centroid = T.mean(axis=1)
-        radius = np.sqrt(((T - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+        # Lengths that stay exact for tiny meshes too (squares of 1e-200 underflow to 0).
+        radius = edge_lengths((T - centroid[:, None, :]).reshape(-1, 3)).reshape(-1, 3).max(axis=1)
         self.centroid, self.radius = centroid, radius
         scale = max(float(np.abs(T).max()), float(radius.max()), 1e-300)
         # Rounding slack subtracted from every certified distance (coordinates are exact to ~1e-16 rel.).
@@ -164,7 +178,7 @@ class Obstacles:
         """
         P0, P1 = np.asarray(P0, float), np.asarray(P1, float)
         radius = np.broadcast_to(np.asarray(radius, float), (len(P0),))
-        L = np.sqrt(_dot(P1 - P0, P1 - P0))
+        L = edge_lengths(P1 - P0)                       # not 0 for a tiny segment: its ball holds it
         piece = np.maximum(radius, 1e-9 * (L + 1e-300))
         k = np.clip(np.ceil(L / piece), 1, 1 << 16).astype(np.intp)
         owner = np.repeat(np.arange(len(P0)), k)
@@ -201,20 +215,25 @@ class Obstacles:
         P0, P1 = lift3(P0), lift3(P1)
         radius = np.broadcast_to(np.asarray(radius, float), (len(P0),)).copy()
         q, t = self.candidates(P0, P1, radius)
-        dist2 = np.full(len(P0), np.inf)
+        dist = np.full(len(P0), np.inf)
         nearest = np.full(len(P0), -1, dtype=np.intp)
         T = self.triangles
         for s in range(0, len(q), _BLOCK):
             qb, tb = q[s:s + _BLOCK], t[s:s + _BLOCK]
-            d2 = segment_triangle_sq(P0[qb], P1[qb], T[tb, 0], T[tb, 1], T[tb, 2])
+            args = (P0[qb], P1[qb], T[tb, 0], T[tb, 1], T[tb, 2])
+            k = _frame(*args)
+            d2 = segment_triangle_sq(*(np.ldexp(a, k) for a in args) if k else args)
             # per query minimum within the block (pairs are sorted by query index)
             order = np.lexsort((d2, qb))
             qb, tb, d2 = qb[order], tb[order], d2[order]
             first = np.flatnonzero(np.r_[True, qb[1:] != qb[:-1]])
-            better = d2[first] < dist2[qb[first]]
-            dist2[qb[first[better]]] = d2[first[better]]
+            # Distances (not squares) in the input's units: squares of 1e150 or of 1e-200 do not fit.
+            d = np.sqrt(d2[first])
+            if k:
+                d = np.ldexp(d, -k)
+            better = d < dist[qb[first]]
+            dist[qb[first[better]]] = d[better]
             nearest[qb[first[better]]] = tb[first[better]]
-        dist = np.sqrt(dist2)
         far = dist >= radius
         dist[far] = radius[far]
         nearest[far] = -1
@@ -238,6 +257,9 @@ class Obstacles:
             a = self.triangles[:, 0] - p
             b = self.triangles[:, 1] - p
             c = self.triangles[:, 2] - p
+            k = _frame(a, b, c)            # the terms are cubes of lengths: exactly scaled where needed
+            if k:
+                a, b, c = np.ldexp(a, k), np.ldexp(b, k), np.ldexp(c, k)
             la, lb, lc = (np.sqrt(_dot(x, x)) for x in (a, b, c))
             num = _dot(a, np.cross(b, c))
             den = la * lb * lc + _dot(a, b) * lc + _dot(b, c) * la + _dot(c, a) * lb
@@ -269,6 +291,20 @@ def is_closed(faces) -> bool:
     return bool(np.array_equal(fwd, back))
 
 
+def _watertight(V: np.ndarray, F: np.ndarray) -> bool:
+    """Whether the mesh bounds a volume: trimesh's test on its processed mesh where processing merged only
+    coincident vertices, else :func:`is_closed` on the faces with exactly coincident vertices merged."""
+    import trimesh
+    used = V[np.unique(F)]
+    exact = len(np.unique(used, axis=0))
+    with np.errstate(all="ignore"):
+        processed = trimesh.Trimesh(vertices=V, faces=F, process=True)
+    if len(processed.vertices) == exact:
+        return bool(processed.is_watertight) or is_closed(np.asarray(processed.faces))
+    _, inverse = np.unique(V, axis=0, return_inverse=True)
+    return is_closed(inverse.reshape(-1)[F])
+
+
 def load_obstacles(paths) -> Obstacles:
     """Load every mesh file trimesh can read into one :class:`Obstacles`; InputError (exit 3) otherwise."""
     import trimesh
@@ -279,22 +315,29 @@ def load_obstacles(paths) -> Obstacles:
         if not os.path.isfile(name):
             raise InputError("obstacle mesh not found (no such file)", name)
         try:
-            loaded = trimesh.load(name, force="mesh", process=True)
+            # Unprocessed: trimesh's processing merges vertices on a 1e-8 grid (rounded to 64-bit
+            # integers), which collapses a mesh of coordinates below ~1e-8 or above ~1e11 into one point.
+            # The distances are to the file's own triangles; the processed mesh serves only for topology.
+            loaded = trimesh.load(name, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many kinds; each means "not a mesh we can read"
             raise InputError(f"not a mesh trimesh can read ({type(exc).__name__}: {exc})", name) from None
         faces = getattr(loaded, "faces", None)
         vertices = getattr(loaded, "vertices", None)
         if faces is None or vertices is None or len(faces) == 0:
             raise InputError("not a triangle mesh (no faces found)", name)
-        T = np.asarray(vertices, dtype=float)[np.asarray(faces)]
-        if T.shape[1:] != (3, 3):
+        V, F = np.asarray(vertices, dtype=float), np.asarray(faces)
+        if F.ndim != 2 or F.shape[1] != 3:
             raise InputError("not a triangle mesh", name)
+        T = V[F]
         if not np.isfinite(T).all():
             raise InputError("mesh has non-finite coordinates", name)
+        if np.abs(T).max() > MAX_COORDINATE:
+            raise InputError(f"mesh coordinate {float(np.abs(T).max()):g} beyond the supported magnitude "
+                             f"{MAX_COORDINATE:g}", name)
+        tight.append(_watertight(V, F))
         tris.append(T)
         owners.append(np.full(len(T), k, dtype=np.intp))
         names.append(name)
-        tight.append(bool(loaded.is_watertight) or is_closed(np.asarray(loaded.faces)))
     if not tris:
         raise ValueError("no obstacle meshes given")
     return Obstacles(np.concatenate(tris), names, np.concatenate(owners), tight)
@@ -317,6 +360,16 @@ def _bisect(Q):
     out[:, 0] = np.stack([q0, a, d, m], axis=1)
     out[:, 1] = np.stack([m, e, c, q3], axis=1)
     return out.reshape(-1, 4, 3)
+
+
+def _control_distance(Q) -> np.ndarray:
+    """max(dist(Q₁, [Q₀, Q₃]), dist(Q₂, [Q₀, Q₃])) of Bézier pieces (K, 4, 3), in an exactly scaled frame
+    where squares would overflow or underflow (:func:`_frame`): an underflowing e = 0 would be unsound."""
+    k = _frame(Q)
+    S = np.ldexp(Q, k) if k else Q
+    e = np.sqrt(np.maximum(point_segment_sq(S[:, 1], S[:, 0], S[:, 3]),
+                           point_segment_sq(S[:, 2], S[:, 0], S[:, 3])))
+    return np.ldexp(e, -k) if k else e
 
 
 class ClearanceCheck:
@@ -387,8 +440,7 @@ def check_clearance(curves, obstacles: Obstacles, clearance: float) -> Clearance
         if len(Q) > MAX_PIECES:                 # give up on the rest: they stay undecided (not clear)
             failed[np.unique(owner[MAX_PIECES:])] = True
             Q, owner = Q[:MAX_PIECES], owner[:MAX_PIECES]
-        e = np.sqrt(np.maximum(point_segment_sq(Q[:, 1], Q[:, 0], Q[:, 3]),
-                               point_segment_sq(Q[:, 2], Q[:, 0], Q[:, 3])))
+        e = _control_distance(Q)
         D, _ = obstacles.segment_distance(Q[:, 0], Q[:, 3], C + e + 2 * slack)
         clear = D - slack - e >= C
         np.minimum.at(piece_lower, owner[clear], D[clear] - slack - e[clear])
@@ -478,9 +530,10 @@ def certify_with_clearance(prep, obstacles: Obstacles, clearance: float, corners
     for round_ in range(max_rounds + 1):
         try:
             cert = certify(P, prep.alpha, prep.closed, corners, overlaps, origin=O,
-                           allow_crossings=True)
+                           allow_crossings=True, lines=lines)
         except ValueError as exc:
-            raise InputError(str(exc), prep.waypoints.source) from None
+            from toolpath.pipeline import input_error
+            raise input_error(exc, prep) from None
         chk = check_clearance([cert.curve], obstacles, C)
         bad = chk.failed
         if len(bad) == 0 or not refine:
