@@ -777,9 +777,10 @@ def _pair_text(cert, pairs, wp=None, limit=5) -> str:
     parts = []
     for i, j in pairs[:limit]:
         wi, wj = cert.segment_origin(int(i)), cert.segment_origin(int(j))
-        where = (f"waypoints {_wp(wi)} and {_wp(wj)}" if wp is None else
-                 f"{' to '.join(map(wp, wi))} and {' to '.join(map(wp, wj))}")
-        parts.append(f"segments {i} and {j} ({where})")
+        if wp is None:
+            parts.append(f"segments {i} and {j} (waypoints {_wp(wi)} and {_wp(wj)})")
+        else:                           # as `check` names them: waypoints with their input lines
+            parts.append(f"segment {i} ({' to '.join(map(wp, wi))}) and segment {j} ({' to '.join(map(wp, wj))})")
     more = f" and {len(pairs) - limit} more" if len(pairs) > limit else ""
     return ", ".join(parts) + more
 
