@@ -82,7 +82,7 @@ def frame_exponent(points: np.ndarray) -> int:
     magnitude). Lengths found there are scaled back by ``2^−k``, exactly, into the input's units.
     """
     P = np.asarray(points, dtype=float)
-    M = float(np.abs(P).max()) if P.size else 0.0
+    M = max(float(P.max()), -float(P.min())) if P.size else 0.0     # no |P| temporary: 10⁷ points
     if not (np.isfinite(M) and M > 0) or 2.0 ** -FRAME_WINDOW <= M <= 2.0 ** FRAME_WINDOW:
         return 0
     _, e = np.frexp(M)                              # M in [2^(e−1), 2^e)
