@@ -277,6 +277,16 @@ def test_scaling_refuses_digits_it_would_lose():
         certify(P)
 
 
+def test_cli_digits_the_scaling_would_lose_exit_3_naming_the_line(tmp_path):
+    src = tmp_path / "lost.csv"
+    src.write_text("x,y\n1e150,0\n1e150,1e149\n2e149,1e-170\n")
+    for cmd in (("check", src), ("smooth", src, "-o", tmp_path / "o.csv"),
+                ("smooth", src, "-o", tmp_path / "o.nc")):
+        proc = run_cli(*cmd)
+        assert proc.returncode == 3 and "lost.csv:4" in proc.stderr, proc.stderr
+    assert not (tmp_path / "o.csv").exists() and not (tmp_path / "o.nc").exists()
+
+
 def test_tiny_path_is_certified_in_input_units():
     P = smooth_walk(10, 3, 7) * 1e-250
     cert = certify(P, corners="report", overlaps="report")

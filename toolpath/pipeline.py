@@ -164,7 +164,10 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
         return cert, Samples(cert.path, modes, None)
     from toolpath.certify import corner_violations
-    found = corner_violations(prep.waypoints.points, prep.closed)       # handed on: found once
+    try:
+        found = corner_violations(prep.waypoints.points, prep.closed)   # handed on: found once
+    except ValueError as exc:                    # digits the certification frame cannot hold
+        raise input_error(exc, prep) from None
     if corners == "split" and len(found[0]):     # the path will be split: nothing to sample early
         cert = _certify(prep, corners, overlaps, found)
         return cert, Samples(cert.path, modes, None)
