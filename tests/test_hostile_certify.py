@@ -359,3 +359,25 @@ def test_cli_inside_a_huge_box_is_not_certified(tmp_path):
     inside = _csv(tmp_path / "in.csv", np.array([[0.0, -0.1, 0], [0.1, 0.1, 0.1], [0.2, 0.1, 0]]) * 1e140)
     proc = run_cli("check", inside, "--obstacles", mesh, "--clearance", "1e139", "--json")
     assert proc.returncode == 4 and json.loads(proc.stdout)["clearance"]["inside"]
+
+
+@pytest.mark.parametrize("scale", [1e-100, 1e-200, 1e-300])
+def test_tiny_segments_inside_an_ordinary_frame(scale):
+    """Edges far below the path's magnitude (merge tolerance 0) are not scaled by the frame: the segment
+    distance and the joint hull test rescale such rows themselves (their fourth powers underflow)."""
+    from toolpath.bounds import segment_distances
+    from toolpath.certify import hulls_meet_only_at_joint
+    rng = np.random.default_rng(0)
+    a0, a1, b0, b1 = (rng.normal(size=(50, 3)) for _ in range(4))
+    # independent: the closest points of two segments by a fine grid search, at scale 1
+    s = np.linspace(0, 1, 401)
+    grid = (a0[:, None, None] + s[None, :, None, None] * (a1 - a0)[:, None, None]
+            - b0[:, None, None] - s[None, None, :, None] * (b1 - b0)[:, None, None])
+    brute = np.sqrt((grid ** 2).sum(-1)).reshape(50, -1).min(axis=1)
+    tiny = segment_distances(a0 * scale, a1 * scale, b0 * scale, b1 * scale) / scale
+    assert (tiny <= brute * (1 + 1e-12)).all() and (tiny >= brute - 1e-2).all()
+    B1, B2 = rng.normal(size=(20, 4, 3)), rng.normal(size=(20, 4, 3))
+    B2[:, 0] = B1[:, 3]
+    ok = hulls_meet_only_at_joint(B1, B2)
+    assert 0 < ok.sum() < len(ok)
+    assert (hulls_meet_only_at_joint(B1 * scale, B2 * scale) == ok).all()

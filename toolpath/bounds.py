@@ -276,7 +276,17 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
     s = np.nan_to_num(s)
     t = np.nan_to_num(t)
     diff = (a0 + s[:, None] * d1) - (b0 + t[:, None] * d2)
-    return edge_lengths(diff)
+    out = edge_lengths(diff)
+    # Rows of tiny segments (merge tolerance 0): A·E, a fourth power of their lengths, underflows and the
+    # closest points above degrade; they are recomputed on their differences scaled by a power of two.
+    big = np.maximum(np.abs(d1).max(axis=1), np.maximum(np.abs(d2).max(axis=1), np.abs(r).max(axis=1)))
+    rows = np.flatnonzero((big < 2.0 ** -240) & (big > 0))
+    if len(rows):
+        e = np.frexp(big[rows])[1][:, None]
+        zero = np.zeros((len(rows), a0.shape[1]))
+        out[rows] = np.ldexp(segment_distances(np.ldexp(r[rows], -e), np.ldexp(r[rows] + d1[rows], -e),
+                                               zero, np.ldexp(d2[rows], -e)), e[:, 0])
+    return out
 
 
 def refine_edges(points, edges, closed: bool) -> tuple[np.ndarray, np.ndarray]:

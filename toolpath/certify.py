@@ -187,6 +187,12 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
     g2 = second[:, 1:] - X[:, None]
     scale = np.maximum(edge_lengths(g1.reshape(-1, g1.shape[-1])).reshape(len(X), 3).max(axis=1),
                        edge_lengths(g2.reshape(-1, g2.shape[-1])).reshape(len(X), 3).max(axis=1))
+    small = np.flatnonzero((scale < 2.0 ** -400) & (scale > 0))
+    if len(small):          # tiny segments (merge tolerance 0): norms would underflow, generators vanish
+        e = np.frexp(scale[small])[1]
+        g1[small] = np.ldexp(g1[small], -e[:, None, None])   # exact; unit vectors are the same
+        g2[small] = np.ldexp(g2[small], -e[:, None, None])
+        scale[small] = np.ldexp(scale[small], -e)
     tiny = 1e-12 * scale[:, None]
 
     def units(g):
