@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolpath.curve import Curve
+from toolpath.curve import MAX_COORDINATE, Curve
 from toolpath.errors import InputError, UsageError
 
 #: Refuse to write more rows than this (a mistyped --rate).
@@ -32,6 +32,12 @@ def check_times(times: np.ndarray, lines, source: str = "<input>") -> None:
     bad = np.flatnonzero(~np.isfinite(times))
     if len(bad):
         raise InputError(f"time {times[bad[0]]} is not a finite number", source, line(bad[0]))
+    # The time is the curve's first coordinate: the same magnitude limit as any coordinate (its
+    # squares must not overflow).
+    big = np.flatnonzero(np.abs(times) > MAX_COORDINATE)
+    if len(big):
+        raise InputError(f"time {times[big[0]]:g} beyond the supported magnitude {MAX_COORDINATE:g}",
+                         source, line(big[0]))
     back = np.flatnonzero(np.diff(times) <= 0)
     if len(back):
         i = int(back[0]) + 1
@@ -84,7 +90,9 @@ def positions(curve: Curve, query, max_iter: int = 100) -> np.ndarray:
         tn = np.where(inside, tn, 0.5 * (lo[idx] + hi[idx]))
         done = (np.abs(f) <= 4 * np.finfo(float).eps * np.maximum(np.abs(tau[idx]), span[idx])) | \
                (hi[idx] - lo[idx] <= 1e-16) | (f == 0)
-        t[idx] = np.where(f == 0, ti, tn)
+        # A converged row keeps the point whose residual was just measured: its Newton step may have
+        # rounded onto a bracket end and been replaced by the bisection midpoint, which is no answer.
+        t[idx] = np.where(done, ti, tn)
         idx = idx[~done]
     X = curve.segment_eval(seg, t)[:, 1:]
     exact = np.searchsorted(times, tau)                       # keyframes reproduced bit for bit
