@@ -192,6 +192,12 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         return
     fmt = to or (OUTPUT_BY_EXTENSION.get(os.path.splitext(output)[1].lower()) if output and output != "-"
                  else None) or "csv"
+    if fmt in ("gcode", "bezier") and (count is not None or step is not None):
+        # Neither output is a list of samples: refuse rather than silently ignore the option.
+        raise UsageError(f"--{'count' if count is not None else 'step'} samples a polyline; "
+                         + ("G-code moves are planned within --tolerance (G1 lines, --arcs or --splines)"
+                            if fmt == "gcode" else "--to bezier writes the curve's own Bezier segments")
+                         + ": drop it, or write csv/json/svg")
     from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
     obs, clearance = load_clearance(obstacles, clearance)
