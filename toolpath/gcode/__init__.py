@@ -41,9 +41,9 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
         from toolpath.gcode.writer import MIN_ARC_RADIUS
-        # Rounded end points and centres move an arc by about two print errors.
-        return [plan_arcs(c, s.tolerance - 2 * s.print_error, rmin=MIN_ARC_RADIUS[s.units])
-                for c in curves]
+        # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
+        return [plan_arcs(c, s.tolerance, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
+                          radius_tol=ARC_RADIUS_TOL[s.units]) for c in curves]
     if s.motion == "lines":
         whole = join_pieces(curves) if sampler is None and len(curves) > 1 else None
         if whole is not None:                   # all pieces placed at once

@@ -78,3 +78,21 @@ def join_blocks(blocks: list[np.ndarray]) -> str:
     M = np.concatenate(blocks + [np.full((len(blocks[0]), 1), ord("\n"), np.uint8)], axis=1)
     # bytes.translate deletes the padding in one C pass (much faster than a boolean mask on the matrix).
     return M.tobytes().translate(None, b"\0").replace(b" \n", b"\n").decode("ascii")
+
+
+def varying_block(letter: str, values: np.ndarray, decimals: np.ndarray, show: np.ndarray) -> np.ndarray:
+    """Like :func:`word_block`, each row with its own number of ``decimals`` (one block per distinct
+    count, a handful at most, placed by rows into one 0-padded matrix)."""
+    values = np.asarray(values, dtype=float)
+    decimals = np.asarray(decimals, dtype=np.int64)
+    show = np.asarray(show, bool)
+    parts = []
+    for d in np.unique(decimals[show]) if show.any() else []:
+        rows = np.flatnonzero(show & (decimals == d))
+        parts.append((rows, number_block(np.rint(values[rows] * 10.0 ** int(d)).astype(np.int64),
+                                         int(d), letter)))
+    width = max([b.shape[1] for _, b in parts], default=1)
+    out = np.zeros((len(values), width), np.uint8)
+    for rows, b in parts:
+        out[rows, : b.shape[1]] = b
+    return out

@@ -31,6 +31,7 @@ class Dialect:
     max_line_number: int | None
     g_words: frozenset            # every G word this dialect accepts that the writer may emit
     m_words: frozenset
+    max_digits: int | None = None  # digits of a number the controller reads (Grbl: 8, then drops)
 
     def comment_line(self, text: str) -> str:
         # Controllers differ on non-ASCII bytes (Grbl rejects them): comments are plain ASCII.
@@ -51,7 +52,7 @@ DIALECTS = {
                         None, None, frozenset(_CORE_G | {"G5", "G64"}),
                         frozenset({"M2", "M3", "M5", "M30"})),
     "grbl": Dialect("grbl", "paren", False, True, True, False, True, True, True, True, "M2",
-                    80, 9_999_999, frozenset(_CORE_G), frozenset({"M2", "M3", "M5", "M30"})),
+                    80, 9_999_999, frozenset(_CORE_G), frozenset({"M2", "M3", "M5", "M30"}), 8),
     "marlin": Dialect("marlin", "semicolon", True, False, True, False, True, False, False, False,
                       None, None, None, frozenset({"G0", "G1", "G2", "G3", "G4", "G5", "G20", "G21", "G90"}),
                       frozenset({"M3", "M5", "M400"})),

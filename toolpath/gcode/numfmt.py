@@ -50,3 +50,35 @@ def format_values(values, decimals: int) -> np.ndarray:
 
 def format_one(value: float, decimals: int) -> str:
     return str(format_values(np.array([value]), decimals)[0])
+
+
+#: Feeds, inverse-time F words and dwells are printed with enough decimals to be within this relative
+#: error of the exact value (a G93 move's duration is 1/F: 4 fixed decimals lost 67 % of 6e-5).
+REL_ERROR = 1e-6
+#: More decimals than this are refused (the number is too small to print: --feed 1e-300).
+MAX_DECIMALS = 12
+
+
+def exact_decimals(values, min_decimals: int, rel: float = REL_ERROR) -> np.ndarray:
+    """Per value, the fewest decimals (at least ``min_decimals``) printing it within ``rel`` of itself.
+
+    Rounding to d decimals moves a value by at most ``0.5·10^-d``, hence ``d ≥ log10(0.5 / (rel·|v|))``;
+    the result is checked on the rounded values (a decimal more where the logarithm's rounding fell
+    short). Values must be positive and finite; the result may exceed :data:`MAX_DECIMALS`.
+    """
+    v = np.abs(np.asarray(values, dtype=float))
+    with np.errstate(divide="ignore"):
+        d = np.ceil(np.log10(0.5 / (rel * v)))
+    d = np.clip(np.nan_to_num(d, posinf=400.0), min_decimals, 400).astype(np.int64)
+    for _ in range(2):
+        ok = d <= MAX_DECIMALS
+        scale = 10.0 ** np.minimum(d, MAX_DECIMALS)
+        err = np.abs(np.rint(v * scale) / scale - v)
+        d = np.where(ok & (err > rel * v), d + 1, d)
+    return d
+
+
+def integer_digits(values) -> np.ndarray:
+    """Digits before the point of ``|values|`` as printed (at least 1: ``0.5`` has one)."""
+    a = np.abs(np.asarray(values, dtype=float))
+    return np.maximum(1, np.floor(np.log10(np.maximum(a, 1.0))) + 1).astype(np.int64)

@@ -17,8 +17,9 @@ import numpy as np
 from toolpath.errors import NotCertifiedError, UsageError
 from toolpath.gcode import bulk
 from toolpath.gcode.dialects import Dialect, get_dialect
-from toolpath.gcode.motion import CCW, CW, LINE, SPLINE, Motion
-from toolpath.gcode.numfmt import format_counts, format_values, quantize  # noqa: F401
+from toolpath.gcode.motion import CCW, CW, DWELL, LINE, SPLINE, Motion, printed_centres
+from toolpath.gcode.numfmt import (MAX_DECIMALS, REL_ERROR, exact_decimals, format_counts,  # noqa: F401
+                                    format_values, integer_digits, quantize)
 
 #: Half of LinuxCNC's strictest [RS274NGC]CENTER_ARC_RADIUS_TOLERANCE (0.001 mm / 0.00004 in is the
 #: smallest value the interpreter accepts from an INI file): a written arc passes under any setting.
@@ -103,10 +104,11 @@ class _Table:
     pq: np.ndarray         # (k, 2) counts
     inv: np.ndarray | None
     stop: np.ndarray       # (k,) exact stop at the end of this move (a corner between pieces)
+    t_end: np.ndarray | None = None   # (k,) timed moves: the time each one ends at (for messages)
 
 
 def _concat(pieces: list[Motion]):
-    kinds, ends, centres, ctrls, invs, stops = [], [], [], [], [], []
+    kinds, ends, centres, ctrls, invs, stops, tends = [], [], [], [], [], [], []
     timed = any(p.inverse_feed is not None for p in pieces)
     prev_end = None
     for p in pieces:
@@ -117,12 +119,14 @@ def _concat(pieces: list[Motion]):
             centres.append(np.full((1, 2), np.nan))
             ctrls.append(np.full((1, 4), np.nan))
             invs.append(np.full(1, np.nan))
+            tends.append(np.full(1, np.nan))
             stops.append(np.zeros(1, bool))
         kinds.append(p.kind)
         ends.append(p.end)
         centres.append(p.center if p.center is not None else np.full((k, 2), np.nan))
         ctrls.append(p.ctrl if p.ctrl is not None else np.full((k, 4), np.nan))
         invs.append(p.inverse_feed if p.inverse_feed is not None else np.full(k, np.nan))
+        tends.append(p.t_end if p.t_end is not None else np.full(k, np.nan))
         stop = np.zeros(k, bool)
         if k:
             stop[-1] = True
@@ -131,17 +135,23 @@ def _concat(pieces: list[Motion]):
     stop = np.concatenate(stops)
     stop[-1:] = False                                        # the path's own end is followed by a retract
     return (pieces[0].start, np.concatenate(kinds), np.concatenate(ends), np.concatenate(centres),
-            np.concatenate(ctrls), np.concatenate(invs) if timed else None, stop)
+            np.concatenate(ctrls), np.concatenate(invs) if timed else None, stop,
+            np.concatenate(tends) if timed else None)
 
 
 def _table(pieces: list[Motion], s: GcodeSettings) -> _Table:
-    start, kind, end, centre, ctrl, inv, stop = _concat(pieces)
+    start, kind, end, centre, ctrl, inv, stop, t_end = _concat(pieces)
     d = s.decimals
     unit = 10.0 ** -d
     q = quantize(np.vstack([start[None], end]), d)
-    # A move that prints as no move at all is dropped (an arc would become a full circle).
     keep = (q[1:] != q[:-1]).any(axis=1)
+    if inv is not None:
+        # A timed move that prints as no move is a hold: it keeps its duration as a dwell (G4 P seconds),
+        # so the program still takes the keyframes' time span.
+        kind = np.where(keep, kind, DWELL).astype(np.int8)
+        keep = np.ones(len(kind), bool)
     if not keep.all():
+        # A move that prints as no move at all is dropped (an arc would become a full circle).
         stop_shift = stop.copy()
         kind, end, centre, ctrl, stop = kind[keep], end[keep], centre[keep], ctrl[keep], stop_shift[keep]
         inv = None if inv is None else inv[keep]
@@ -149,8 +159,8 @@ def _table(pieces: list[Motion], s: GcodeSettings) -> _Table:
     k = len(kind)
     ij = np.zeros((k, 2), np.int64)
     pq = np.zeros((k, 2), np.int64)
-    if (kind == LINE).all():
-        return _Table(kind, q, ij, pq, inv, stop)
+    if ((kind == LINE) | (kind == DWELL)).all():
+        return _Table(kind, q, ij, pq, inv, stop, t_end)
     S = q[:-1].astype(float) * unit
     E = q[1:].astype(float) * unit
     arc = (kind == CW) | (kind == CCW)
@@ -162,35 +172,19 @@ def _table(pieces: list[Motion], s: GcodeSettings) -> _Table:
             raise UsageError("--splines needs a path at constant Z (G5 has no Z word)")
         ij[spl] = quantize(ctrl[spl, :2] - S[spl, :2], d)
         pq[spl] = quantize(ctrl[spl, 2:] - E[spl, :2], d)
-    return _Table(kind, q, ij, pq, inv, stop)
+    return _Table(kind, q, ij, pq, inv, stop, t_end)
 
 
 def _arc_offsets(S, E, C, s: GcodeSettings) -> np.ndarray:
     d = s.decimals
-    M = 0.5 * (S + E)
-    chord = E - S
-    n = np.column_stack([-chord[:, 1], chord[:, 0]])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    Cp = M + ((C - M) * n).sum(axis=1, keepdims=True) * n
-    raw = (Cp - S) * 10.0 ** d
-    lo = np.floor(raw)
-    # Four candidate roundings of (I, J); keep the one whose start and end radii agree best.
-    cand = np.stack([lo + np.array(o) for o in ((0, 0), (1, 0), (0, 1), (1, 1))], axis=1)  # (k, 4, 2)
-    Si = S * 10.0 ** d
-    Ei = E * 10.0 ** d
-    r_start = np.linalg.norm(cand, axis=2)
-    r_end = np.linalg.norm(Si[:, None] + cand - Ei[:, None], axis=2)
-    mismatch = np.abs(r_start - r_end)
-    best = mismatch.argmin(axis=1)
-    rows = np.arange(len(S))
-    chosen = cand[rows, best]
-    worst = float(mismatch[rows, best].max()) * 10.0 ** -d
+    chosen, mismatch, r_start = printed_centres(S, E, C, d)
+    worst = float(mismatch.max())
     if worst > ARC_RADIUS_TOL[s.units]:
         raise UsageError(f"with {d} decimals an arc's start and end radius differ by {worst:.3g} "
                          f"{s.units} (more than {ARC_RADIUS_TOL[s.units]} allowed); use more --decimals")
-    if float(r_start[rows, best].min()) * 10.0 ** -d < MIN_ARC_RADIUS[s.units] * 0.5:
+    if float(r_start.min()) < MIN_ARC_RADIUS[s.units] * 0.5:
         raise UsageError("an arc's radius is too small to print at this precision; use more --decimals")
-    return chosen.astype(np.int64)
+    return chosen
 
 
 # --- text ---------------------------------------------------------------------------------------------
@@ -203,13 +197,14 @@ def _body(t: _Table, s: GcodeSettings, dialect: Dialect) -> str:
         return ""
     prev, cur = t.q[:-1], t.q[1:]
     changed = cur != prev
-    curve_move = t.kind != LINE
+    curve_move = (t.kind == CW) | (t.kind == CCW) | (t.kind == SPLINE)
+    dwell = t.kind == DWELL
     # G word: arcs and splines always name theirs; G1 only where the motion mode changes (if modal).
-    code = np.select([t.kind == CW, t.kind == CCW, t.kind == SPLINE], [1, 2, 3], 4)
+    code = np.select([t.kind == CW, t.kind == CCW, t.kind == SPLINE, dwell], [1, 2, 3, 5], 4)
     if dialect.modal_motion:
         after_other = np.concatenate([[True], t.kind[:-1] != LINE])
         code = np.where((t.kind == LINE) & ~after_other, 0, code)
-    blocks = [bulk.text_block(["", "G2 ", "G3 ", "G5 ", "G1 "], code),
+    blocks = [bulk.text_block(["", "G2 ", "G3 ", "G5 ", "G1 ", "G4 "], code),
               bulk.word_block("X", cur[:, 0], d, changed[:, 0] | curve_move),
               bulk.word_block("Y", cur[:, 1], d, changed[:, 1] | curve_move),
               bulk.word_block("Z", cur[:, 2], d, changed[:, 2])]
@@ -220,17 +215,75 @@ def _body(t: _Table, s: GcodeSettings, dialect: Dialect) -> str:
                    bulk.word_block("P", t.pq[:, 0], d, spline),
                    bulk.word_block("Q", t.pq[:, 1], d, spline)]
     if t.inv is not None:
-        fd = max(d, 4)
-        blocks.append(bulk.word_block("F", quantize(t.inv, fd), fd, np.ones(k, bool)))
+        move = ~dwell
+        if move.any():
+            fd = _exact_decimals(t.inv[move], max(d, 4), dialect, lambda i: _timed_move(t, move, i))
+            blocks.append(bulk.varying_block("F", t.inv, _spread(fd, move), move))
+        if dwell.any():
+            seconds = 60.0 / t.inv[dwell]
+            pd = _exact_decimals(seconds, 0, dialect, lambda i: _timed_move(t, dwell, i, "hold"),
+                                 absolute=1e-6)
+            blocks.append(bulk.varying_block("P", 60.0 / np.where(dwell, t.inv, 1.0),
+                                             _spread(pd, dwell), dwell))
     else:
         first = np.zeros(k, bool)
         first[0] = True
-        blocks.append(bulk.word_block("F", np.full(k, quantize([s.feed], d)[0]), d, first))
+        fd = _exact_decimals([s.feed], d, dialect, lambda i: "--feed")[0]
+        blocks.append(bulk.varying_block("F", np.full(k, s.feed), np.full(k, fd), first))
     if dialect.exact_stop and t.stop.any():
         # A zero dwell after the move into a corner: every controller stops exactly there (LinuxCNC has
         # no G9; a dwell drains the motion queue in LinuxCNC, Grbl and Marlin alike).
         blocks.append(bulk.text_block(["", "\nG4 P0"], t.stop.astype(np.intp)))
     return bulk.join_blocks(blocks)
+
+
+def _spread(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(mask), np.int64)
+    out[mask] = values
+    return out
+
+
+def _timed_move(t: _Table, mask: np.ndarray, i: int, what: str = "move") -> str:
+    j = int(np.flatnonzero(mask)[i])
+    when = f" ending at t = {t.t_end[j]:.9g} s" if t.t_end is not None and np.isfinite(t.t_end[j]) else ""
+    return f"the G93 {what} {j + 1}{when} ({60.0 / t.inv[j]:.6g} s)"
+
+
+def _exact_decimals(values, min_decimals: int, dialect: Dialect, name, absolute: float | None = None):
+    """Decimals printing each of ``values`` (feeds, inverse times, dwells) within :data:`REL_ERROR` of
+    itself (or within ``absolute``, if given, where that is looser), at least ``min_decimals`` where the
+    dialect has room; UsageError naming ``name(i)`` for a value that cannot be printed so.
+
+    Grbl reads at most 8 digits of a number (``MAX_INT_DIGITS`` in its read_float, leading zeros
+    included) and drops the rest: there the needed digits must fit in 8.
+    """
+    v = np.abs(np.asarray(values, dtype=float))
+    need = exact_decimals(v, 0)
+    if absolute is not None:
+        need = np.minimum(need, exact_decimals(absolute / REL_ERROR * np.ones_like(v), 0))
+    whole = integer_digits(v)
+    room = (dialect.max_digits - whole) if dialect.max_digits else np.full(len(v), MAX_DECIMALS)
+    room = np.minimum(room, MAX_DECIMALS)
+    small = need > room
+    big = np.rint(v * 10.0 ** np.minimum(need, MAX_DECIMALS)) >= 2.0 ** 52
+    bad = small | big
+    if bad.any():
+        i = int(bad.argmax())
+        if big[i]:
+            why = "is too large to print"
+        elif dialect.max_digits and need[i] + whole[i] > dialect.max_digits:
+            why = (f"needs {need[i] + whole[i]} digits to print within {REL_ERROR:g} of itself, and "
+                   f"{dialect.name} reads at most {dialect.max_digits} digits of a number")
+        else:
+            why = (f"needs more than {MAX_DECIMALS} decimals to print within {REL_ERROR:g} of itself "
+                   "(it would print as 0 or lose its precision)")
+        raise UsageError(f"{name(i)}: {v[i]:.6g} {why}")
+    return np.maximum(need, np.minimum(min_decimals, room))
+
+
+def _exact_text(value: float, min_decimals: int, dialect: Dialect, option: str) -> str:
+    d = int(_exact_decimals([value], min_decimals, dialect, lambda i: option)[0])
+    return str(format_counts(np.rint(np.array([value]) * 10.0 ** d).astype(np.int64), d)[0])
 
 
 def _num(v: float, s: GcodeSettings) -> str:
@@ -304,9 +357,9 @@ def program_parts(pieces: list[Motion], settings: GcodeSettings):
                          "rapid moves would cut")
     head = _header(s, dialect) + _preamble(s, dialect) + _user_lines(s.preamble)
     if s.spindle is not None:
-        head.append(f"M3 S{format_values(np.array([s.spindle]), 0)[0]}")
+        head.append(f"M3 S{_exact_text(s.spindle, 0, dialect, '--spindle')}")
     p0 = format_counts(t.q[0], s.decimals)
-    head += [f"G0 Z{_num(s.safe_z, s)}", f"G0 X{p0[0]} Y{p0[1]}", f"G1 Z{p0[2]} F{_num(s.plunge_feed, s)}"]
+    head += [f"G0 Z{_num(s.safe_z, s)}", f"G0 X{p0[0]} Y{p0[1]}", f"G1 Z{p0[2]} F{_exact_text(s.plunge_feed, s.decimals, dialect, '--plunge-feed')}"]
     timed = t.inv is not None
     if timed:
         head.append("G93")
@@ -332,11 +385,60 @@ def _numbered(lines: list[str], dialect: Dialect) -> list[str]:
     return np.where(is_code, np.strings.add(prefix, arr), arr).tolist()
 
 
+_AXES = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+
+
+def _arc_extremes(S, E, C, ccw):
+    """(k, 4, 3) points and (k, 4) fractions: where each arc S → E about C crosses the angles 0, π/2, π,
+    3π/2 (its extremes in X and Y), at the larger of its two radii; the end E (fraction 1) elsewhere.
+
+    The controller runs the radius from |S − C| to |E − C| (LinuxCNC), or the start radius then a step
+    (Grbl): every point lies within the larger radius of C, so the point at that radius on the crossing
+    direction bounds the coordinate (a sound check; it may exceed the true extreme by the radius
+    mismatch, at most 0.0005 mm). Z is linear in the angle: its extremes are the ends.
+    """
+    a0 = np.arctan2(S[:, 1] - C[:, 1], S[:, 0] - C[:, 0])
+    a1 = np.arctan2(E[:, 1] - C[:, 1], E[:, 0] - C[:, 0])
+    sign = np.where(ccw, 1.0, -1.0)
+    sweep = ((a1 - a0) * sign) % (2 * np.pi)
+    sweep = np.where(sweep == 0, 2 * np.pi, sweep)          # as a controller reads equal angles
+    rr = np.maximum(np.hypot(*(S[:, :2] - C).T), np.hypot(*(E[:, :2] - C).T))
+    theta = ((np.arange(4) * (np.pi / 2))[None] - a0[:, None]) * sign[:, None] % (2 * np.pi)
+    inside = theta < sweep[:, None]
+    lam = np.where(inside, theta / sweep[:, None], 1.0)
+    xy = C[:, None] + rr[:, None, None] * _AXES[None]
+    z = S[:, 2:3] + (E[:, 2:3] - S[:, 2:3]) * lam
+    pts = np.where(inside[:, :, None], np.concatenate([xy, z[:, :, None]], axis=2), E[:, None])
+    return pts, lam
+
+
+def _bezier_extremes(B):
+    """(k, 4, 2) points and (k, 4) parameters: the cubic Béziers ``B`` (k, 4, 2) where dX/du or dY/du
+    vanish inside (0, 1) (the roots of the derivative's quadratic, two per axis); the end elsewhere."""
+    d0, d1, d2 = B[:, 1] - B[:, 0], B[:, 2] - B[:, 1], B[:, 3] - B[:, 2]    # B'(u)/3 in Bernstein form
+    a, b, c = d0 - 2 * d1 + d2, 2 * (d1 - d0), d0                          # a u² + b u + c, per axis
+    disc = b * b - 4 * a * c
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # q = -(b + sign(b)√disc)/2; roots q/a and c/q (no cancellation); a = 0: the linear root -c/b.
+        q = -0.5 * (b + np.where(b >= 0, 1.0, -1.0) * sq)
+        r1 = np.where(a != 0, q / a, -c / b)
+        r2 = np.where(q != 0, c / q, np.nan)
+    roots = np.concatenate([r1, r2], axis=1)                                # (k, 4): x, y, x, y
+    ok = np.isfinite(roots) & (roots > 0) & (roots < 1) & np.tile(disc >= 0, 2)
+    u = np.where(ok, roots, 1.0)[:, :, None]
+    P = ((1 - u) ** 3 * B[:, None, 0] + 3 * (1 - u) ** 2 * u * B[:, None, 1]
+         + 3 * (1 - u) * u ** 2 * B[:, None, 2] + u ** 3 * B[:, None, 3])
+    return P, u[:, :, 0]
+
+
 def check_envelope(pieces_table: _Table, first_path: int, s: GcodeSettings) -> None:
     """Refuse a program whose moves leave ``s.envelope`` (NotCertifiedError names the first point).
 
     The travel is a box, hence convex: a straight move stays inside when its ends do, so lines are
-    checked at their printed end points only; arcs and G5 curves are checked at 16 points each.
+    checked at their printed end points only; arcs and G5 curves at their exact extremes in X and Y
+    (:func:`_arc_extremes`, :func:`_bezier_extremes`) besides their ends (Z is linear along an arc and
+    constant along a G5).
     """
     if s.envelope is None:
         return
@@ -352,35 +454,27 @@ def check_envelope(pieces_table: _Table, first_path: int, s: GcodeSettings) -> N
     P = t.q.astype(float) * unit
     k = len(t.kind)
     S, E = P[:-1], P[1:]
-    steps = np.linspace(0.0, 1.0, 17)[1:]
     # Candidates in program order: rapid to safe Z, plunge, path moves 1..k, final retract.
     start = P[0]
     rapid = np.array([[start[0], start[1], s.safe_z], start])
     bad_move = outside(E)
     first_point = E.copy()
-    curved = np.flatnonzero(t.kind != LINE)
+    curved = np.flatnonzero((t.kind == CW) | (t.kind == CCW) | (t.kind == SPLINE))
     if len(curved):
+        # Each curved move's extremes, exactly, as up to 4 candidate points (the end stands in for none).
         arc = t.kind[curved] != SPLINE
-        u = steps[None, :, None]
-        pts = np.repeat(E[curved][:, None], len(steps), axis=1)
+        pts = np.repeat(E[curved][:, None], 4, axis=1)
+        lam = np.ones((len(curved), 4))
         ia = curved[arc]
         if len(ia):
-            C = S[ia, :2] + t.ij[ia] * unit
-            a0 = np.arctan2(S[ia, 1] - C[:, 1], S[ia, 0] - C[:, 0])
-            a1 = np.arctan2(E[ia, 1] - C[:, 1], E[ia, 0] - C[:, 0])
-            sweep = np.where(t.kind[ia] == CCW, (a1 - a0) % (2 * np.pi), -((a0 - a1) % (2 * np.pi)))
-            r = np.linalg.norm(S[ia, :2] - C, axis=1)
-            ang = a0[:, None] + sweep[:, None] * steps
-            pa = np.stack([C[:, :1] + r[:, None] * np.cos(ang), C[:, 1:] + r[:, None] * np.sin(ang),
-                           S[ia, 2][:, None] + (E[ia, 2] - S[ia, 2])[:, None] * steps], axis=2)
-            pts[arc] = pa
+            pts[arc], lam[arc] = _arc_extremes(S[ia], E[ia], S[ia, :2] + t.ij[ia] * unit, t.kind[ia] == CCW)
         isp = curved[~arc]
         if len(isp):
             b0, b3 = S[isp, :2], E[isp, :2]
-            b1, b2 = b0 + t.ij[isp] * unit, b3 + t.pq[isp] * unit
-            xy = ((1 - u) ** 3 * b0[:, None] + 3 * (1 - u) ** 2 * u * b1[:, None]
-                  + 3 * (1 - u) * u ** 2 * b2[:, None] + u ** 3 * b3[:, None])
-            pts[~arc, :, :2] = xy
+            B = np.stack([b0, b0 + t.ij[isp] * unit, b3 + t.pq[isp] * unit, b3], axis=1)
+            pts[~arc, :, :2], lam[~arc] = _bezier_extremes(B)
+        order = np.argsort(lam, axis=1, kind="stable")      # first candidate along the move first
+        pts = np.take_along_axis(pts, order[:, :, None], axis=1)
         out = outside(pts)
         hit = out.any(axis=1)
         bad_move[curved[hit]] = True
