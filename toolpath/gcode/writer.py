@@ -9,6 +9,7 @@ the smallest radius mismatch is kept; a mismatch beyond :data:`ARC_RADIUS_TOL` i
 
 from __future__ import annotations
 
+import re
 import textwrap
 from dataclasses import dataclass, field
 
@@ -325,7 +326,9 @@ def _header(s: GcodeSettings, dialect: Dialect) -> list[str]:
         lines.append(f"G64 P{s.tolerance:g}: the controller may blend corners by up to the tolerance")
     out = []
     for text in lines:
-        out += [dialect.comment_line(t) for t in textwrap.wrap(text, 100)]
+        # Within the controller's line limit (Grbl: 80), the comment's two parentheses included.
+        width = 100 if dialect.max_line is None else dialect.max_line - 2
+        out += [dialect.comment_line(t) for t in textwrap.wrap(text, width)]
     return out
 
 
@@ -494,15 +497,44 @@ def check_envelope(pieces_table: _Table, first_path: int, s: GcodeSettings) -> N
                             f"Y{p[1]:.{s.decimals}f} Z{p[2]:.{s.decimals}f}, on {where}")
 
 
+def fit_line_limit(text: str, dialect: Dialect) -> str:
+    """``text`` within the dialect's line limit, or UsageError naming the first line that cannot be.
+
+    Grbl (``LINE_BUFFER_SIZE`` 80) keeps at most 79 characters of a block after dropping spaces and
+    comments, and flags a longer block as an error (line overflow); senders count the raw line. A
+    longer line loses its spaces (a G-code word needs none); a block still longer is refused.
+    """
+    limit = dialect.max_line
+    if limit is None:
+        return text
+    lines = text.split("\n")
+    if max(map(len, lines)) < limit:
+        return text
+    comment = "(" if dialect.comment == "paren" else ";"
+    for n, line in enumerate(lines):
+        if len(line) < limit:
+            continue
+        if not line.startswith(comment):
+            line = lines[n] = line.replace(" ", "")
+        block = re.sub(r"\([^)]*\)", "", line.split(";", 1)[0])
+        if len(line) > limit or len(block) > limit - 1:
+            raise UsageError(f"program line {n + 1} has {len(block)} characters even without spaces, "
+                             f"more than the {limit - 1} a {dialect.name} block can hold "
+                             f"({line[:40]}...); use fewer --decimals, no --line-numbers or a shorter "
+                             "--preamble/--postamble line")
+    return "\n".join(lines)
+
+
 def render(pieces: list[Motion], settings: GcodeSettings) -> str:
     """The whole program as text (checked against the envelope before anything is returned)."""
     s = settings.resolved()
+    dialect = get_dialect(s.dialect)
     head, body, tail, table = program_parts(pieces, s)
     check_envelope(table, len(head), s)
     text = "\n".join(head) + "\n" + body + "\n".join(tail) + "\n"
     if s.line_numbers:
-        text = "\n".join(_numbered(text.rstrip("\n").split("\n"), get_dialect(s.dialect))) + "\n"
-    return text
+        text = "\n".join(_numbered(text.rstrip("\n").split("\n"), dialect)) + "\n"
+    return fit_line_limit(text, dialect)
 
 
 def write_program(stream, pieces: list[Motion], settings: GcodeSettings) -> None:
