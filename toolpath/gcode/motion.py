@@ -197,6 +197,13 @@ def _arc(D: np.ndarray, Dq: np.ndarray, i: int, j: int, tol: float, rmin: float,
     if not (rmin <= r <= rmax):
         return None
     ccw = cross > 0
+    P = D[i:j + 1]
+    rel = P[:, :2] - centre
+    # A quick necessary test on the exact circle first (most candidates of the search fail here): the
+    # samples within ``tol`` of the circle, radially.
+    radial = np.hypot(rel[:, 0], rel[:, 1]) - r
+    if np.abs(radial).max() > tol:
+        return None
     S, E = Dq[i], Dq[j]
     if (S[:2] == E[:2]).all():
         return None
@@ -211,7 +218,6 @@ def _arc(D: np.ndarray, Dq: np.ndarray, i: int, j: int, tol: float, rmin: float,
     sweep = ((a1 - a0) * sign) % (2 * np.pi)          # as the controller reads it: 0 < sweep < 2π
     if not (0 < sweep <= np.pi):
         return None
-    P = D[i:j + 1]
     rel = P[:, :2] - C
     theta = ((np.arctan2(rel[:, 1], rel[:, 0]) - a0) * sign + np.pi) % (2 * np.pi) - np.pi
     lam = theta / sweep
