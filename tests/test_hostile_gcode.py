@@ -273,6 +273,10 @@ def test_g93_total_time_is_the_keyframe_span(tmp_path, gaps):
     Fs = [words(ln)["F"] for ln in lines[lines.index("G93") + 1:lines.index("G94")] if "F" in ln]
     tau = rate_times(t[0], t[-1], 4.0 / t[-1])
     np.testing.assert_allclose(60.0 / np.array(Fs), np.diff(tau), rtol=1e-6)
+    need_rs274()
+    program = tmp_path / "timed.ngc"
+    program.write_text(proc.stdout)
+    rs274(program, tmp_path)
 
 
 def test_g93_refused_where_grbl_cannot_read_the_duration(tmp_path):
