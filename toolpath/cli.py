@@ -202,6 +202,12 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     fmt = output_format(output, to)
     trajectory = fmt == "trajectory"
     timed = (time_column is not None or rate is not None) and not trajectory
+    if fmt in ("gcode", "bezier") and not timed and (count is not None or step is not None):
+        # Neither output is a list of samples: refuse rather than silently ignore the option.
+        raise UsageError(f"--{'count' if count is not None else 'step'} samples a polyline; "
+                         + ("G-code moves are planned within --tolerance (G1 lines, --arcs or --splines)"
+                            if fmt == "gcode" else "--to bezier writes the curve's own Bezier segments")
+                         + ": drop it, or write csv/json/svg")
     if timed and report_path is not None:
         raise UsageError("--report does not apply to timed keyframes (nothing is certified there)")
     outs = open_outputs(ctx, [("INPUT", input), ("--preamble", gcode["preamble"]),
