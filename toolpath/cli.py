@@ -220,6 +220,13 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
     if fmt == "gcode" or (trajectory and output_kind(output) == "gcode"):
         from toolpath.gcode.cli_glue import read_text_options
         read_text_options(gcode)
+    machine = None
+    if motion["machine"] is not None and not trajectory:
+        if fmt != "gcode":
+            raise UsageError(f"--machine applies to G-code output (the fastest program for the machine, "
+                             f"its predicted cycle time) and to --to trajectory, not to {fmt}")
+        from toolpath.motion import load_machine
+        machine = load_machine(motion["machine"])
     if trajectory:                               # the time-optimal motion (toolpath.motion)
         smooth_trajectory(lambda: load(ctx, input, input_format, columns, alpha, closed, merge_tol),
                           lambda message: warn(ctx, message), output, out, motion["machine"], rate, decimals,
@@ -256,9 +263,11 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
-        write_gcode_output(out, prep, cert.pieces, gcode, ctx.params.get("tolerance"), decimals,
-                           _certification_status(cert))
-        _finish(outs, report, cert, prep)
+        motion_report = write_gcode_output(out, prep, cert.pieces, gcode, ctx.params.get("tolerance"),
+                                           decimals, _certification_status(cert), machine)
+        for message in (motion_report or {}).get("warnings", []):
+            warn(ctx, message)
+        _finish(outs, report, cert, prep, motion=motion_report)
         return
     if fmt == "bezier":
         from toolpath.io.polyline import write_bezier
@@ -324,14 +333,18 @@ def open_outputs(ctx, inputs) -> Outputs:
     return outs
 
 
-def _finish(outs, report, cert, prep, length=None, samples=None) -> None:
-    """Write the report (when asked for), then put every output in place at once."""
+def _finish(outs, report, cert, prep, length=None, samples=None, motion=None) -> None:
+    """Write the report (when asked for; ``motion``: the predicted cycle time on a machine), then put
+    every output in place at once."""
     if report is not None:
         import json
 
         from toolpath.report import make_report
+        content = make_report(cert, prep, length=length, samples=samples)
+        if motion is not None:
+            content["motion"] = motion
         with atomic_output(report) as stream:
-            json.dump(make_report(cert, prep, length=length, samples=samples), stream, indent=1)
+            json.dump(content, stream, indent=1)
             stream.write("\n")
     outs.commit()
 

@@ -119,8 +119,11 @@ def scale_curves(curves: list[Curve], factor: float) -> list[Curve]:
 
 
 def write_gcode_output(output, prep, curves, opts: dict, tolerance=None, decimals=None,
-                       certification=None) -> None:
-    """Plan, render (everything checked first) and write the program atomically."""
+                       certification=None, machine=None) -> dict | None:
+    """Plan, render (everything checked first) and write the program atomically.
+
+    With a ``machine`` (:class:`toolpath.motion.Machine`) the fastest program it runs within the
+    tolerance is written (:mod:`toolpath.motion.choose`) and its ``motion`` report returned."""
     from toolpath.gcode import render_curves
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
@@ -128,9 +131,16 @@ def write_gcode_output(output, prep, curves, opts: dict, tolerance=None, decimal
               "alpha": prep.alpha, "certification": certification}
     s = settings_from(opts, tolerance, decimals, wp.units, header)
     factor = {("mm", "in"): 1 / 25.4, ("in", "mm"): 25.4}.get((wp.units or "mm", s.units), 1.0)
-    text = render_curves(scale_curves(curves, factor), s)
+    scaled = scale_curves(curves, factor)
+    motion = None
+    if machine is None:
+        text = render_curves(scaled, s)
+    else:
+        from toolpath.motion.choose import fastest
+        text, motion = fastest(lambda settings: render_curves(scaled, settings), s, machine, wp.source)
     with atomic_output(output) as stream:
         stream.write(text)
+    return motion
 
 
 def write_timed_output(params: dict, output, times, positions, source: str = "<input>",

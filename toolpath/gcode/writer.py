@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 import textwrap
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -321,7 +321,7 @@ def _header(s: GcodeSettings, dialect: Dialect) -> list[str]:
         f"feed {s.feed:g} {u}/min{tag('feed')}, plunge {s.plunge_feed:g} {u}/min{tag('plunge_feed')}, "
         f"safe Z {s.safe_z:g} {u}{tag('safe_z')}",
         f"certification: {cert_text}",
-    ]
+    ] + list(h.get("notes", ()))                # e.g. the predicted cycle time (toolpath.motion.choose)
     if dialect.blending:
         lines.append(f"G64 P{s.tolerance:g}: the controller may blend corners by up to the tolerance")
     out = []
@@ -330,6 +330,12 @@ def _header(s: GcodeSettings, dialect: Dialect) -> list[str]:
         width = 100 if dialect.max_line is None else dialect.max_line - 2
         out += [dialect.comment_line(t) for t in textwrap.wrap(text, width)]
     return out
+
+
+def header_lines(s: GcodeSettings) -> list[str]:
+    """The program's header comments, as the program's first lines (``s`` is left as it was)."""
+    import copy
+    return _header(replace(s, header=copy.deepcopy(s.header)).resolved(), get_dialect(s.dialect))
 
 
 def _preamble(s: GcodeSettings, dialect: Dialect) -> list[str]:

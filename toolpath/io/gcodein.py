@@ -50,17 +50,23 @@ RADIUS_RELATIVE = 0.001
 _ARC_STEP = np.pi / 32        # linearized arcs: a chord per 5.6° (deviation ≤ 0.4 % of the radius)
 
 
-def _clean(raw: str, source: str, lineno: int) -> str:
-    text = raw.split(";", 1)[0]
+def strip_comments(raw: str, source: str, lineno: int) -> str:
+    """The code of one line: ``( … )`` comments and a ``;`` comment to the end removed, a leading ``/``
+    (block delete) dropped. A ``;`` inside parentheses is comment text (RS274NGC and Grbl both read it
+    so); an unbalanced parenthesis is refused."""
+    semi = raw.find(";")
+    paren = raw.find("(")
+    if 0 <= paren < semi:
+        text = _COMMENT.sub(" ", raw).split(";", 1)[0]
+    else:
+        text = raw if semi < 0 else raw[:semi]
     if "(" in text:
         text = _COMMENT.sub(" ", text)
-        if "(" in text or ")" in text:
-            raise InputError("unbalanced parenthesis (comments are '( … )' on one line)", source, lineno)
-    elif ")" in text:
+    if "(" in text or ")" in text:
         raise InputError("unbalanced parenthesis (comments are '( … )' on one line)", source, lineno)
     text = text.strip()
     if text.startswith("/"):
-        text = text[1:]
+        text = text[1:].strip()
     return text
 
 
@@ -174,7 +180,7 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
         if len(raw) > MAX_LINE:
             raise InputError(f"line longer than {MAX_LINE} characters (LinuxCNC: command too long)",
                              source, lineno)
-        text_line = _clean(raw, source, lineno)
+        text_line = strip_comments(raw, source, lineno)
         if not text_line or text_line == "%":
             continue
         if _O_WORD.match(text_line):

@@ -21,13 +21,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolpath.errors import InputError
+from toolpath.io.gcodein import strip_comments
 
 RAPID, LINE, CW, CCW, DWELL, SYNC = 0, 1, 2, 3, 4, 5
 KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop"}
 MM_PER_INCH = 25.4
 
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
-_COMMENT = re.compile(r"\([^)]*\)")
 _HARMLESS_G = {17, 18, 19, 20, 21, 40, 49, 54, 55, 56, 57, 58, 59, 59.1, 59.2, 59.3, 61, 61.1, 64, 80, 90,
                91, 90.1, 91.1, 93, 94, 43.1, 97, 98, 99, 8, 7}
 _REFUSED_G = {28: "G28 (go to a stored position)", 28.1: "G28.1", 30: "G30 (go to a stored position)",
@@ -73,18 +73,6 @@ class Moves:
         return len(self.kind)
 
 
-def _clean(raw: str, source: str, lineno: int) -> str:
-    text = raw.split(";", 1)[0]
-    if "(" in text or ")" in text:
-        text = _COMMENT.sub(" ", text)
-        if "(" in text or ")" in text:
-            raise InputError("unbalanced parenthesis (comments are '( ... )' on one line)", source, lineno)
-    text = text.strip()
-    if text.startswith("/"):
-        text = text[1:].strip()
-    return text
-
-
 def _words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
     if "#" in text or "[" in text or "=" in text:
         raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
@@ -127,7 +115,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
     blend = math.inf
     rows: list[tuple] = []
     for lineno, raw in enumerate(text.splitlines(), 1):
-        line = _clean(raw, source, lineno)
+        line = strip_comments(raw, source, lineno)
         if not line or line == "%":
             continue
         words = _words(line, source, lineno)
