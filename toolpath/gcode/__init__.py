@@ -30,19 +30,21 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     """Motion plans for the pieces, in the program's units (curves must already be in them)."""
     s = settings.resolved()
     check_motion_supported(s)
-    budget = s.tolerance - s.print_error
+    tol = s.path_tolerance                      # the tolerance less the controller's blending
+    budget = tol - s.print_error
     # Arcs move by about two print errors (rounded end points and centres), lines by one.
     needed = (2 if s.motion == "arcs" else 1) * s.print_error
-    if s.tolerance <= needed:
+    if tol <= needed:
         raise UsageError(f"--tolerance {s.tolerance:g} is not above the print precision "
-                         f"({needed:.2g} {s.units} at {s.decimals} decimals for {s.motion}); "
-                         "use more --decimals or a larger --tolerance")
+                         f"({needed:.2g} {s.units} at {s.decimals} decimals for {s.motion}"
+                         + (f", of which the moves get {tol:g}" if tol != s.tolerance else "")
+                         + "); use more --decimals or a larger --tolerance")
     if s.motion == "splines":
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
         from toolpath.gcode.writer import MIN_ARC_RADIUS
         # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
-        return [plan_arcs(c, s.tolerance, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
+        return [plan_arcs(c, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
                           radius_tol=ARC_RADIUS_TOL[s.units]) for c in curves]
     if s.motion == "lines":
         whole = join_pieces(curves) if sampler is None and len(curves) > 1 else None

@@ -78,6 +78,20 @@ class GcodeSettings:
         return s
 
     @property
+    def blend_tolerance(self) -> float | None:
+        """G64 P of a blending controller (LinuxCNC): half the tolerance, or None.
+
+        One deviation budget: the controller may leave the programmed moves by up to P when it blends
+        them, and the moves leave the curve by up to their own tolerance, so the two add up. Each gets
+        half, and the machine's path stays within ``tolerance`` of the curve (issue 22)."""
+        return 0.5 * self.tolerance if get_dialect(self.dialect).blending else None
+
+    @property
+    def path_tolerance(self) -> float:
+        """What the programmed moves may deviate from the curve: the tolerance less the blending."""
+        return self.tolerance - (self.blend_tolerance or 0.0)
+
+    @property
     def print_error(self) -> float:
         """Largest distance a printed point can lie from the exact one (half a unit in 3 axes)."""
         return 0.5 * 10.0 ** -self.decimals * np.sqrt(3.0)
@@ -323,7 +337,9 @@ def _header(s: GcodeSettings, dialect: Dialect) -> list[str]:
         f"certification: {cert_text}",
     ] + list(h.get("notes", ()))                # e.g. the predicted cycle time (toolpath.motion.choose)
     if dialect.blending:
-        lines.append(f"G64 P{s.tolerance:g}: the controller may blend corners by up to the tolerance")
+        lines.append(f"tolerance {s.tolerance:g} {u} split: moves within {s.path_tolerance:g} of the "
+                     f"curve, G64 P{s.blend_tolerance:g} blending, so the machine stays within "
+                     f"{s.tolerance:g}")
     out = []
     for text in lines:
         # Within the controller's line limit (Grbl: 80), the comment's two parentheses included.
@@ -346,7 +362,7 @@ def _preamble(s: GcodeSettings, dialect: Dialect) -> list[str]:
     words += ["G90"] + (["G94"] if dialect.feed_mode_word else [])
     out = [" ".join(words)]
     if dialect.blending:
-        out.append(f"G64 P{_num(s.tolerance, s)}")
+        out.append(f"G64 P{_num(s.blend_tolerance, s)}")
     return out
 
 
