@@ -308,11 +308,22 @@ class ArcLength:
         off = self.curve.piece_offsets
         next_j = np.zeros(len(off) - 1)                       # per piece: the next multiple to place
         rems = np.zeros(len(off) - 1)
+        limit, placed = sample_limit(self.curve.dim), 0
         for start, w, chi, clo in self._windows():
             stop = w.stop
+            # The window's samples are known from its length before any is allocated: (its length)/step,
+            # plus a first and a last per piece. Beyond the limit the whole path's count is stated.
             # Pieces a .. b−1 meet the window: their bounds in it (piece a may have begun before).
             a = int(off.searchsorted(start, side="right")) - 1
             b = int(off.searchsorted(stop, side="left"))
+            hi, lo = w.prefix
+            with np.errstate(over="ignore"):
+                placed += ((hi[-1] - hi[0]) + (lo[-1] - lo[0])) / step + 2 * (b - a)
+            if not placed <= limit:
+                del w
+                raise ValueError(size_problem(_step_samples(ArcLength(self.curve), step), self.curve.dim,
+                                              f"a step of {step:g}") or
+                                 f"a step of {step:g} would write more than {limit:,} points")
             bounds = off[a:b + 1] - start
             bounds[0], bounds[-1] = 0, stop - start
             sg, t, rems[a:b] = w.step(bounds, chi[off[a]], clo[off[a]], next_j[a:b], step, 1e-10 * step)
@@ -377,6 +388,15 @@ class ArcLength:
         hi, lo = _two_product(k, float(step))
         seg, t = self.locate(hi, lo)
         return self.curve.segment_eval(seg, t)
+
+
+def _step_samples(arc: ArcLength, step: float) -> float:
+    """The points a step of ``step`` writes on the path of ``arc`` (a lengths pass): per piece of length
+    L its multiples 0, S, … below L and its end, floor(L/S) + 2, the corners shared by two pieces once."""
+    off = arc.curve.piece_offsets
+    with np.errstate(over="ignore", invalid="ignore"):
+        lengths = np.diff(arc.cumulative[off])
+        return float(np.floor(lengths / step).sum() + 2 * len(lengths) - (len(lengths) - 1))
 
 
 def _two_diff(a: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
@@ -629,6 +649,90 @@ class _CompiledWindow:
         return self._w.step(bounds, start_hi, start_lo, next_j, step, atol)
 
 
+# --- sizes: refused before they are allocated ------------------------------------------------------
+#: The most points one sampling may write. A --step of 1e-9 or a --count of 10¹² would otherwise end in
+#: "out of memory" (or the kernel's OOM killer) after minutes; refusing it first, with the number, is a
+#: usage error the user can act on.
+MAX_SAMPLES = 10 ** 9
+#: Bytes a sample costs at least while it is sampled and written (its coordinates and one copy):
+#: a request whose samples need more than the memory available is refused too.
+_BYTES_PER_COORD = 16
+
+
+def _memory_available() -> float:
+    """Bytes of memory available: MemAvailable of /proc/meminfo, or less where the process's address
+    space is limited (``ulimit -v``); inf where neither is known."""
+    avail = float("inf")
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            avail = next((float(line.split()[1]) * 1024.0 for line in f if line.startswith("MemAvailable:")),
+                         avail)
+        import resource
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/statm", encoding="ascii") as f:
+                used = float(f.read().split()[0]) * resource.getpagesize()
+            avail = min(avail, max(soft - used, 0.0))
+    except (OSError, ValueError, IndexError, ImportError):
+        pass
+    return avail
+
+
+def sample_limit(dim: int, bytes_per_sample: float | None = None) -> int:
+    """The most samples of ``dim`` coordinates a sampling may produce: :data:`MAX_SAMPLES`, or fewer where
+    their memory (``bytes_per_sample``, default ``16·dim``) is more than the machine has available."""
+    per = _BYTES_PER_COORD * dim if bytes_per_sample is None else bytes_per_sample
+    return int(min(MAX_SAMPLES, _memory_available() // per))
+
+
+def size_problem(n: float, dim: int, what: str, bytes_per_sample: float | None = None,
+                 at_least: bool = False) -> str | None:
+    """A sentence refusing ``n`` samples (``what`` names the request) when they exceed
+    :func:`sample_limit`, else None."""
+    limit = sample_limit(dim, bytes_per_sample)
+    if not n > limit:                                  # (n may be inf or nan: both refused)
+        return None
+    howmany = f"{n:.3g}" if n >= 1e15 or not np.isfinite(n) else f"{int(n):,}"
+    why = (f"more than the {MAX_SAMPLES:,} a run may write" if limit == MAX_SAMPLES else
+           f"more than the {limit:,} that fit in the memory available")
+    return f"{what} would write {'at least ' if at_least else ''}{howmany} points, {why}"
+
+
+def _check_size(n: float, dim: int, what: str, **options) -> None:
+    problem = size_problem(n, dim, what, **options)
+    if problem:
+        raise ValueError(problem)
+
+
+def polygon_length(points: np.ndarray, closed: bool = False, chunk: int = 1 << 16) -> float:
+    """Length of the polygon through ``points`` (wrapping when ``closed``), in chunks (no temporary of the
+    size of a long path). The curve through the points is at least this long (its segment i runs from
+    point i to point i + 1), so it bounds the samples of a step from below."""
+    P = np.asarray(points, dtype=float)
+    total = 0.0
+    for a in range(0, max(len(P) - 1, 0), chunk):
+        d = np.diff(P[a:a + chunk + 1], axis=0)
+        total += float(np.sqrt(np.einsum("ij,ij->i", d, d)).sum())
+    if closed and len(P) > 1:
+        total += float(np.linalg.norm(P[0] - P[-1]))
+    return total
+
+
+def size_refusal(points: np.ndarray, closed: bool = False, step: float | None = None,
+                 count: int | None = None) -> str | None:
+    """Why a ``--step``/``--count`` sampling of the path through ``points`` cannot be written, judged
+    from the waypoints alone (before any curve is built), or None: a count is known at once, and a step
+    writes at least (polygon length)/step points, the curve being no shorter than its polygon."""
+    dim = np.shape(points)[1] if np.ndim(points) == 2 else 3
+    if count is not None:
+        return size_problem(float(count), dim, f"a count of {count}")
+    if step is not None and step > 0:
+        with np.errstate(over="ignore"):
+            n = polygon_length(points, closed) / step
+        return size_problem(n, dim, f"a step of {step:g}", at_least=True)
+    return None
+
+
 # --- sampling -------------------------------------------------------------------------------------
 @dataclass
 class Sampling:
@@ -676,9 +780,13 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
     """
     if not (step > 0 and np.isfinite(step)):
         raise ValueError(f"step must be a positive finite number, got {step}")
+    problem = size_refusal(curve.points, curve.closed, step=step)    # at once, from the waypoints
+    if problem:
+        raise ValueError(problem)
     arc = arc or ArcLength(curve)
     off = curve.piece_offsets
     m = curve.n_segments
+    limit = sample_limit(curve.dim)
     # The samples' points, evaluated window by window into one buffer (while the window is at hand: a
     # Path keeps the curve of one window only), sized from the samples per segment so far, with a row
     # to spare for the endpoint: no chunks to join (fresh memory costs more here than the arithmetic).
@@ -687,7 +795,7 @@ def step_polyline(curve: Curve, step: float, arc: ArcLength | None = None):
         need = n + len(sg) + 1
         if need > len(pts):
             reached = int(sg[-1]) + 1
-            rows = need if reached == m else max(need, int(need * 1.02 * m / reached) + 16)
+            rows = need if reached == m else max(need, min(int(need * 1.02 * m / reached) + 16, limit + 1))
             pts = _grown(pts, n, rows)
         curve.segment_eval(sg, t, out=pts[n:n + len(sg)])
         n += len(sg)
@@ -729,6 +837,7 @@ def sample_count(curve: Curve, n: int, arc: ArcLength | None = None) -> np.ndarr
     """``n ≥ 2`` points at equal arc-length spacing, both ends included."""
     if n < 2:
         raise ValueError("count must be at least 2")
+    _check_size(float(n), curve.dim, f"a count of {n}")
     arc = arc or ArcLength(curve)
     step = arc.total / (n - 1)
     pts = arc.multiples(step, n)
@@ -763,9 +872,24 @@ def _chord_deviation_bounds(curve: Curve, u: np.ndarray, P: np.ndarray, pieces: 
     return _chord_bounds(curve, u[:-1], u[1:], P[:-1], P[1:], pieces)
 
 
+_BOUND_CHUNK = 1 << 14      # chords per block of the bound (its temporaries: about 1 KB a chord)
+
+
 def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
                   pieces: int = 4) -> np.ndarray:
-    """:func:`_chord_deviation_bounds` for chords ``P0[k] → P1[k]`` over parameters ``[u0[k], u1[k]]``."""
+    """:func:`_chord_deviation_bounds` for chords ``P0[k] → P1[k]`` over parameters ``[u0[k], u1[k]]``,
+    in blocks of chords, so that memory grows by a few floats per chord only."""
+    if len(u0) <= _BOUND_CHUNK:
+        return _chord_bounds_block(curve, u0, u1, P0, P1, pieces)
+    out = np.empty(len(u0))
+    for a in range(0, len(u0), _BOUND_CHUNK):
+        sl = slice(a, a + _BOUND_CHUNK)
+        out[sl] = _chord_bounds_block(curve, u0[sl], u1[sl], P0[sl], P1[sl], pieces)
+    return out
+
+
+def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
+                        pieces: int = 4) -> np.ndarray:
     m = curve.n_segments
     if not len(u0):
         return np.zeros(0)
@@ -803,6 +927,7 @@ def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, 
 
 
 _BIG_PATH = 2000            # segments beyond which sample_tolerance places vertices in one pass
+_TOLERANCE_BYTES = 256      # bytes per vertex while a tolerance polyline is placed and checked
 
 
 def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, float]:
@@ -829,6 +954,11 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
     """
     if not (tol > 0 and np.isfinite(tol)):
         raise ValueError(f"tolerance must be a positive finite number, got {tol}")
+    floor = rounding_floor(curve.points)
+    if tol < floor:
+        raise ValueError(f"tolerance {tol:g} is below the rounding of coordinates of magnitude "
+                         f"{np.abs(curve.points).max():.3g} (about {floor:.3g}); the chords could not be "
+                         f"certified that close")
     m = curve.n_segments
     # Re-placing all vertices converges to within a few per cent of the optimum but costs a check of
     # every chord per round: worth it for small paths. Long paths are placed once, 10% denser, and only
@@ -844,6 +974,10 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
     phi = np.concatenate([[0.0], np.cumsum(g)])
     h = np.sqrt(8.0 * tol)
     optimum = float(phi[-1] / h)
+    # The placement writes about optimum/safety vertices (plus one per piece): refused before they are
+    # placed when that is more than may be written or held (about 200 bytes a vertex while they are).
+    _check_size(optimum / safety + len(curve.piece_offsets), curve.dim, f"a tolerance of {tol:g}",
+                bytes_per_sample=_TOLERANCE_BYTES)
     phi = phi / safety
 
     off = curve.piece_offsets
@@ -880,11 +1014,15 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
     # only the new halves are checked again.
     P = vertices(u)
     bad = np.flatnonzero(_chord_deviation_bounds(curve, u, P) > tol)
+    # A chord that fails by rounding fails again in both halves: its splits would double every round (at
+    # a tolerance near the rounding of the coordinates, 10⁵ vertices for an optimum of 900, then memory
+    # exhausted). Twice the vertices placed (and at least 10⁴ more) is far more than genuine splits need.
+    cap = min(2 * len(u) + 10_000, sample_limit(curve.dim, _TOLERANCE_BYTES))
     for _ in range(max_splits):
         if not len(bad):
             return P, u, optimum
         mids = 0.5 * (u[bad] + u[bad + 1])
-        if np.any((mids <= u[bad]) | (mids >= u[bad + 1])):
+        if np.any((mids <= u[bad]) | (mids >= u[bad + 1])) or len(u) + len(bad) > cap:
             break
         X = curve(mids)
         at = bad + 1 + np.arange(len(bad))              # where the midpoints land in the new order
@@ -902,9 +1040,20 @@ DEFAULT_TOLERANCE = 1e-3
 
 
 def default_tolerance(curves) -> float:
-    """``DEFAULT_TOLERANCE`` × the diagonal of the bounding box of all waypoints of all pieces."""
+    """``DEFAULT_TOLERANCE`` × the diagonal of the bounding box of all waypoints of all pieces, or the
+    :func:`rounding_floor` of the coordinates where that is larger (small features far from the origin:
+    below it no chord can be certified)."""
     P = np.concatenate([c.points for c in curves])
-    return DEFAULT_TOLERANCE * float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+    diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+    return max(DEFAULT_TOLERANCE * diag, rounding_floor(P))
+
+
+def rounding_floor(points: np.ndarray) -> float:
+    """The smallest chord tolerance that can be certified on coordinates ``points``: 4ε·max |coordinate|
+    (a few units in the last place). The vertices and the curve are only known to their rounding, and
+    below it the check of a chord fails by rounding alone: measured at coordinates near 10¹⁵, half a unit
+    in the last place placed 100 times the optimum of vertices, a tenth of one exhausted memory."""
+    return 4.0 * _EPS * float(np.abs(points).max()) if len(points) else 0.0
 
 
 def sample_path(curves, step: float | None = None, count: int | None = None,
@@ -931,10 +1080,12 @@ def sample_path(curves, step: float | None = None, count: int | None = None,
         rems = np.concatenate([r for _, _, r in parts])
         result = _joined(curves, [(p, b) for p, b, _ in parts], shared=True)
         return Sampling(*result, float(sum(a.total for a in arcs)), "step", float(rems[-1]), rems.tolist())
-    length = float(sum(a.total for a in arcs))
-    if count is not None:
+    if count is not None:                   # refused before the lengths pass
         if count < 2:
             raise ValueError("count must be at least 2")
+        _check_size(float(count), curves[0].dim, f"a count of {count}")
+    length = float(sum(a.total for a in arcs))
+    if count is not None:
         spacing = length / (count - 1)
         first = np.concatenate([[0.0], np.cumsum([a.total for a in arcs])])
         k = np.arange(count, dtype=float)
