@@ -752,7 +752,13 @@ class Sampling:
 
     @property
     def samples(self) -> int:
+        """Points of the polyline: a corner shared by two pieces once (what CSV writes)."""
         return len(self.points)
+
+    def written(self, fmt: str = "csv") -> int:
+        """Points a writer of ``fmt`` writes: CSV writes the pieces as one polyline (:attr:`samples`); JSON
+        and SVG write every piece as its own list, so a corner shared by two pieces is in both."""
+        return self.samples if fmt == "csv" else int((self.bounds[:, 1] - self.bounds[:, 0]).sum())
 
     @property
     def pieces(self) -> list:

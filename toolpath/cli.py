@@ -247,9 +247,9 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         if bar is not None:
             bar.close()
     if sampling.last_step is not None and not quiet:
-        click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.samples} samples, final "
+        click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.written(fmt)} samples, final "
                    f"step {sampling.last_step:.17g} (step {step:g})", err=True)
-    _write_report(report_path, cert, prep, length=sampling.length, samples=sampling.samples)
+    _write_report(report_path, cert, prep, length=sampling.length, samples=sampling.written(fmt))
 
 
 def _certification_status(cert) -> str:
