@@ -110,14 +110,23 @@ def write_bezier(stream, curves, decimals: int | None = None) -> None:
 def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float = 800.0) -> None:
     """An SVG picture of the polyline (x right, y up), scaled to fit ``size`` pixels."""
     _finite(p for p, _ in pieces)
-    allpts = np.concatenate([p[:, :2] for p, _ in pieces])
-    lo, hi = allpts.min(axis=0), allpts.max(axis=0)
-    extent = float(max((hi - lo).max(), 1e-300))
+    drawn = [p[:, :2] for p, _ in pieces] + ([np.asarray(waypoints, float)[:, :2]]
+                                            if waypoints is not None and len(waypoints) else [])
+    allpts = np.concatenate(drawn)
+    # Everything drawn (the waypoints too) is fitted into the picture, in coordinates divided by a power
+    # of two above their magnitude: differences cannot overflow at 1e308, and a picture of one point (a
+    # --count 2 of a closed path) or of points that differ by rounding only is centred, never scaled to
+    # infinity.
+    big = float(np.abs(allpts).max()) if len(allpts) else 0.0
+    unit = 2.0 ** np.ceil(np.log2(big)) if big > 0 else 1.0
+    lo, hi = allpts.min(axis=0) / unit, allpts.max(axis=0) / unit
+    extent = float((hi - lo).max()) if len(allpts) else 0.0
     margin = 0.05 * size
-    scale = (size - 2 * margin) / extent
+    scale = (size - 2 * margin) / extent if extent > 1e-12 else 0.0
+    centre = np.where(scale > 0, 0.0, 0.5 * (size - 2 * margin))
 
     def xy(p):
-        q = (p[:, :2] - lo) * scale
+        q = (p[:, :2] / unit - lo) * scale + centre
         return np.column_stack([q[:, 0] + margin, size - margin - q[:, 1]])
 
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{size:.0f}" height="{size:.0f}" '
@@ -128,7 +137,7 @@ def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float =
         tag = "polygon" if closed else "polyline"
         out.append(f'<{tag} points="{coords}" fill="none" stroke="#1f5fbf" stroke-width="1.5"/>')
     if waypoints is not None and len(waypoints):
-        for x, y in xy(np.asarray(waypoints)):
+        for x, y in xy(np.asarray(waypoints, float)):
             out.append(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="2.5" fill="#c0392b"/>')
     out.append("</svg>")
     stream.write("\n".join(out) + "\n")
