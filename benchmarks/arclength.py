@@ -127,6 +127,84 @@ def splines_row(P, samples):
     return (time.perf_counter() - t0) / samples
 
 
+def step_error_by_ratio(seed: int = 1, per_bin: int = 30, segments: int = 30):
+    """The --step error as a function of (length of the segment holding the sample) / S, against a
+    30-digit reference independent of toolpath (mpmath quad of |C'| on the float power basis, the
+    root of the arc length by mpmath's Newton; in doubles, quad+brentq are only good to ~1e-13 of the
+    segment, which at 1/5000 of a segment is already 5e-10·S). One 3D random walk (edges varying 100x)
+    at two steps, 1/2000 and 1/20000 of its mean segment; the samples binned by that ratio."""
+    import mpmath
+    from toolpath.arclength import sample_step
+    mpmath.mp.dps = 30
+    P = random_walk(segments + 1, 3, 100.0, seed=seed)
+    curve = Curve(P, 0.5)
+    c = [[[mpmath.mpf(float(v)) for v in row] for row in k] for k in curve._coef]    # (4, m, 3)
+
+    def speed(i, t):
+        return mpmath.sqrt(sum((c[1][i][d] + 2 * c[2][i][d] * t + 3 * c[3][i][d] * t * t) ** 2
+                               for d in range(3)))
+
+    seglen = [mpmath.quad(lambda t: speed(i, t), [0, 0.25, 0.5, 0.75, 1]) for i in range(curve.n_segments)]
+    cum = [mpmath.mpf(0)]
+    for x in seglen:
+        cum.append(cum[-1] + x)
+    mean = float(cum[-1]) / curve.n_segments
+    edges = [0, 1000, 2000, 3000, 5000, 10000, 20000, 50000, np.inf]
+    worst = {}
+    rng = np.random.default_rng(seed)
+    for ratio in (2000, 20000):
+        S = mean / ratio
+        pts = sample_step(curve, S)[0]
+        k = np.arange(len(pts) - 1)                       # the multiples (the endpoint left out)
+        seg = np.searchsorted(np.array([float(x) for x in cum]), k * S, side="right") - 1
+        seg = np.minimum(seg, curve.n_segments - 1)
+        r = np.array([float(seglen[i]) for i in seg]) / S
+        which = np.digitize(r, edges) - 1
+        for b in np.unique(which):
+            pick = rng.choice(np.flatnonzero(which == b), min(per_bin, int((which == b).sum())), replace=False)
+            for j in pick:
+                i, target = int(seg[j]), mpmath.mpf(int(k[j])) * mpmath.mpf(S) - cum[int(seg[j])]
+                t = mpmath.findroot(lambda x: mpmath.quad(lambda y: speed(i, y), [0, x]) - target,
+                                    float(target / seglen[i]), df=lambda x: speed(i, x)) \
+                    if 0 < target < seglen[i] else mpmath.mpf(0 if target <= 0 else 1)
+                X = [((c[3][i][d] * t + c[2][i][d]) * t + c[1][i][d]) * t + c[0][i][d] for d in range(3)]
+                err = float(mpmath.sqrt(sum((mpmath.mpf(float(pts[j][d])) - X[d]) ** 2 for d in range(3)))) / S
+                worst[b] = max(worst.get(b, 0.0), err)
+    print("| segment / S | samples checked | max error / S |")
+    print("|---|---|---|")
+    for b in sorted(worst):
+        print(f"| {edges[b]:g} – {edges[b + 1]:g} | up to {per_bin} per step | {worst[b]:.2e} |")
+
+
+def tolerance_ratio(sizes=(1000, 3000), rels=(1e-3, 1e-4, 1e-5)):
+    """Vertices of the tolerance polyline over the asymptotic optimum ∫√(κ/(8E)) ds, the integral taken
+    independently of toolpath (scipy quad per segment of √(|C'×C''|/|C'|) from the power basis). Seeded
+    random walks (edges varying 10x) of ``sizes`` segments, 2D and 3D, E = rel × the bounding-box
+    diagonal (1e-3: the default); paths over 2,000 segments are placed in one pass."""
+    from toolpath.arclength import tolerance_polyline
+    print("| segments | dim | E / diagonal | vertices | optimum | vertices per segment | ratio |")
+    print("|---|---|---|---|---|---|---|")
+    for m in sizes:
+        for dim in (2, 3):
+            P = random_walk(m + 1, dim, 10.0, seed=m + dim)
+            curve = Curve(P, 0.5)
+            _, c1, c2, c3 = curve._coef
+
+            def g(t, i):
+                d1 = c1[i] + 2 * c2[i] * t + 3 * c3[i] * t * t
+                d2 = 2 * c2[i] + 6 * c3[i] * t
+                a, b, ab = d1 @ d1, d2 @ d2, d1 @ d2
+                return np.sqrt(np.sqrt(max(a * b - ab * ab, 0.0)) / np.sqrt(a)) if a > 0 else 0.0
+
+            phi = sum(quad(g, 0, 1, args=(i,), epsabs=0, epsrel=1e-9, limit=100)[0] for i in range(m))
+            diag = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0)))
+            for rel in rels:
+                tol = rel * diag
+                n = len(tolerance_polyline(curve, tol)[0]) - 1           # chords
+                opt = phi / np.sqrt(8 * tol)
+                print(f"| {m} | {dim} | {rel:g} | {n + 1} | {opt:.0f} | {n / m:.1f} | {n / opt:.3f} |", flush=True)
+
+
 def main(argv=None):
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -136,7 +214,15 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5, help="timed runs of each (best taken; default 5)")
     ap.add_argument("--numpy-form", action="store_true",
                     help="also time this tree without its compiled kernel (the numpy fallback)")
+    ap.add_argument("--step-error", action="store_true",
+                    help="only the --step error by (segment length)/S, against a 30-digit reference")
+    ap.add_argument("--tolerance-ratio", action="store_true",
+                    help="only the tolerance polyline's vertices over an independent optimum")
     args = ap.parse_args(argv)
+    if args.tolerance_ratio:
+        return tolerance_ratio()
+    if args.step_error:
+        return step_error_by_ratio()
     import toolpath.arclength as current
     versions = [("this tree", current)]
     if args.numpy_form and current._KERNEL is not None:
