@@ -224,8 +224,10 @@ class ArcLength:
     ``F`` on the panel; its total equals the Gauss rule (error ≈ tail², so the lengths that are summed
     over 10⁶ segments are at the rounding level), and inside the panel it is within a few times the tail
     of the panel length. The Newton tolerance is 1e-12 of the panel and, for ``--step``, 1e-10 of the
-    step: samples stay within 1e-9 of a step for steps down to about 1/5000 of a segment (measured:
-    8.8e-10·S there, 3.5e-9·S at 1/20000). The inverse solves ``F(t) = r`` per sample by
+    step: samples stay within 1e-9 of a step (measured against a 30-digit reference: at most 2.4e-10·S
+    for steps from 1/1000 to below 1/50000 of the segment; the 8.8e-10·S at 1/5000 and 3.5e-9·S at
+    1/20000 once stated here were measured against a double-precision quad + brentq reference, itself
+    only good to about 1e-13 of a segment). The inverse solves ``F(t) = r`` per sample by
     Newton's method on that polynomial (F' = v), from a piecewise monotone cubic guess, bracketed by
     bisection; at α ≠ ½ the speed may vanish (Theorem 1): steps that leave the bracket become
     bisections, iterations are capped, and panels stop splitting at 2^-48 and at the noise floor, so
@@ -978,7 +980,7 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
     grid = np.linspace(0.0, m, m * K + 1)
     g = _sqrt_curvature_density(curve, 0.5 * (grid[:-1] + grid[1:])) * (1.0 / K)
     phi = np.concatenate([[0.0], np.cumsum(g)])
-    h = np.sqrt(8.0 * tol)
+    h = np.sqrt(8.0) * np.sqrt(tol)                              # (8·tol overflows at 1e308)
     optimum = float(phi[-1] / h)
     # The placement writes about optimum/safety vertices (plus one per piece): refused before they are
     # placed when that is more than may be written or held (about 200 bytes a vertex while they are).
