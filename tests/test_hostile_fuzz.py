@@ -17,12 +17,9 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
-import os
 import re
 import resource
 import signal
-import sys
 from pathlib import Path
 
 import numpy as np
