@@ -244,6 +244,10 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         return
     from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
+    from toolpath.arclength import size_refusal   # too many points: refused before any curve work
+    problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
+    if problem:
+        raise UsageError(problem)
     obs, clearance = load_clearance(obstacles, clearance)
     bar = progress.for_cli(bool(quiet))          # stderr only, and only on a terminal
     try:
@@ -295,9 +299,9 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         if bar is not None:
             bar.close()
     if sampling.last_step is not None and not quiet:
-        click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.samples} samples, final "
+        click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.written(fmt)} samples, final "
                    f"step {sampling.last_step:.17g} (step {step:g})", err=True)
-    _finish(outs, report, cert, prep, length=sampling.length, samples=sampling.samples)
+    _finish(outs, report, cert, prep, length=sampling.length, samples=sampling.written(fmt))
 
 
 def _certification_status(cert) -> str:
