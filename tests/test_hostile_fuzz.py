@@ -139,43 +139,6 @@ def invoke(args: list[str]):
         return CliRunner().invoke(cli, args)
 
 
-def known_bug(P: np.ndarray, args: list[str]) -> str | None:
-    """Cases excluded until the code that owns them is fixed (each names its bug); None otherwise."""
-    if "--arcs" in args and args[args.index("--to") + 1] == "gcode":
-        # gcode/motion.py plan_arcs: its dense points (chords within tol/16) come closer than the
-        # rounding of the coordinates, every line and arc test then fails by rounding, and the greedy fit
-        # advances one sample per Python step over millions of them: 2 waypoints at 1e26 with --arcs ran
-        # for more than 300 s (without --arcs the same input is refused at once, exit 2).
-        tol = args[args.index("--tolerance") + 1] if "--tolerance" in args else "0.01"
-        try:
-            below = float(tol) / 16 < 4 * np.finfo(float).eps * float(np.abs(P).max())
-        except ValueError:
-            below = False
-        if below:
-            return "plan_arcs below the coordinates' rounding (hangs)"
-    return None
-
-
-def overflowing_certification(P: np.ndarray) -> bool:
-    """Issue 23 part 3 (certification, not fixed on this branch): at coordinates of about 1e77 and above
-    |a|²|b|² overflows in certify.py's corner rule (a RuntimeWarning on stderr, and curves that cross
-    themselves certified). For those inputs the warning and the dense check of certified curves are not
-    asserted; everything else is."""
-    return float(np.abs(P).max()) >= 1e76
-
-
-def overflowing_gcode_number(args: list[str]) -> bool:
-    """gcode/numfmt.py: a --tolerance near 1e308 is formatted for G64 P as v·10^decimals, which overflows
-    (a RuntimeWarning on stderr; the message then calls the tolerance "a coordinate of magnitude
-    1.79769e+308"). The exit (2) is right; the warning is not asserted for those runs."""
-    if args[args.index("--to") + 1] != "gcode" or "--tolerance" not in args:
-        return False
-    try:
-        return abs(float(args[args.index("--tolerance") + 1])) > 1e290
-    except ValueError:
-        return False
-
-
 def check_run(P: np.ndarray, args: list[str], fmt: str, folder: Path, existing: bool) -> int:
     src = folder / "in.csv"
     write_csv(P, src)
@@ -193,8 +156,7 @@ def check_run(P: np.ndarray, args: list[str], fmt: str, folder: Path, existing: 
         event(re.sub(r"[-+.\d][-+.e\d,]*", "#", result.stderr.strip().splitlines()[-1])[:70])
     assert code in (0, 2, 3, 4), (code, result.stderr[-2000:], repr(result.exception))
     assert "Traceback" not in result.stderr and "internal error" not in result.stderr, result.stderr
-    if not (overflowing_certification(P) or overflowing_gcode_number(args)):
-        assert "Warning" not in result.stderr, result.stderr           # no numpy wording either
+    assert "Warning" not in result.stderr, result.stderr               # no numpy wording either
     names = {p.name for p in folder.iterdir()}
     assert names <= {"in.csv", out.name, report.name}, names         # no temporary file left
     if code != 0:
@@ -212,7 +174,7 @@ def check_run(P: np.ndarray, args: list[str], fmt: str, folder: Path, existing: 
         json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
     if fmt in ("csv", "json", "svg") and rep["samples"] is not None:
         assert written_points(text, fmt) == rep["samples"], (fmt, rep["samples"])
-    if rep["certified"] and not overflowing_certification(P):
+    if rep["certified"]:
         event("certified: checked densely")
         exact = fmt == "bezier" and "--decimals" not in args        # else: written again, unrounded
         bezier = json.loads(text) if exact else bezier_of(src, folder, args)
@@ -284,10 +246,6 @@ def cases(draw):
 
 def run_case(case, tmp_path_factory):
     P, args, fmt, existing = case
-    bug = known_bug(P, args)
-    if bug:
-        event(f"excluded: {bug}")
-        return
     check_run(P, args, fmt, tmp_path_factory.mktemp("run"), existing)
 
 

@@ -12,8 +12,11 @@ exactly there; LinuxCNC has no G9). A 2D path is cut at Z = 0.
 
 from __future__ import annotations
 
+import numpy as np
+
 from toolpath.curve import Curve, join_pieces
 from toolpath.errors import UsageError
+from toolpath.gcode.numfmt import check_writable
 from toolpath.gcode.dialects import DIALECT_NAMES, DIALECTS, Dialect, get_dialect
 from toolpath.gcode.motion import (Motion, dense_points, plan_arcs, plan_lines, plan_lines_pieces, plan_splines,
                                    plan_timed)
@@ -30,6 +33,8 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     """Motion plans for the pieces, in the program's units (curves must already be in them)."""
     s = settings.resolved()
     check_motion_supported(s)
+    # Fail fast, before any planning: the curve lies in the hull of its Bézier control points.
+    check_writable(max((float(np.abs(c.bezier).max()) for c in curves), default=0.0), s.decimals)
     tol = s.path_tolerance                      # the tolerance less the controller's blending
     budget = tol - s.print_error
     # Arcs move by about two print errors (rounded end points and centres), lines by one.
@@ -42,7 +47,15 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     if s.motion == "splines":
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
+        from toolpath.arclength import rounding_floor
         from toolpath.gcode.writer import MIN_ARC_RADIUS
+        # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
+        # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
+        floor = max((rounding_floor(c.points) for c in curves), default=0.0)
+        if tol / 16 < floor:
+            raise UsageError(f"--tolerance {s.tolerance:g} is below what --arcs can fit on coordinates of "
+                             f"this magnitude (at least {16 * floor * s.tolerance / tol:.3g}); use a "
+                             "larger --tolerance")
         # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
         return [plan_arcs(c, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
                           radius_tol=ARC_RADIUS_TOL[s.units]) for c in curves]

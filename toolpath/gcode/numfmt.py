@@ -17,14 +17,22 @@ from toolpath.errors import UsageError
 _MAX_COUNT = 2.0 ** 52
 
 
+def check_writable(magnitude: float, decimals: int) -> None:
+    """Refuse, before any planning, coordinates that :func:`quantize` could not write."""
+    if not magnitude * 10.0 ** decimals < _MAX_COUNT:
+        raise UsageError(f"coordinates of magnitude {magnitude:.6g} cannot be written with {decimals} "
+                         "decimals; use fewer --decimals")
+
+
 def quantize(values, decimals: int) -> np.ndarray:
     """``values`` as int64 counts of ``10^-decimals`` (round half to even), refusing NaN/inf/overflow."""
     v = np.asarray(values, dtype=float)
     if not np.isfinite(v).all():
         raise ValueError("refusing to write a non-finite number to G-code")
-    scaled = np.rint(v * 10.0 ** decimals)
-    if scaled.size and np.abs(scaled).max() >= _MAX_COUNT:
-        raise UsageError(f"a coordinate of magnitude {np.abs(v).max():.6g} cannot be written with "
+    with np.errstate(over="ignore"):          # an overflow is an inf, refused just below
+        scaled = np.rint(v * 10.0 ** decimals)
+    if scaled.size and not np.abs(scaled).max() < _MAX_COUNT:
+        raise UsageError(f"a number of magnitude {np.abs(v).max():.6g} cannot be written with "
                          f"{decimals} decimals; use fewer --decimals")
     return scaled.astype(np.int64)
 

@@ -75,6 +75,9 @@ class GcodeSettings:
             raise UsageError(f"--spindle must be a positive speed in RPM, got {s.spindle}")
         if not (0 < s.tolerance < float("inf")):
             raise UsageError(f"--tolerance must be a positive number, got {s.tolerance}")
+        if s.blend_tolerance is not None and not s.blend_tolerance * 10.0 ** s.decimals < 2.0 ** 52:
+            raise UsageError(f"--tolerance {s.tolerance:g} cannot be written as G64 P with {s.decimals} "
+                             "decimals")
         return s
 
     @property
