@@ -636,13 +636,13 @@ class Sampling:
     of every piece in it (a piece's last point may be the next one's first: the shared corner),
     ``closed`` per piece, and figures for the report (keys ``length``, ``samples``)."""
 
-    points: np.ndarray
-    bounds: np.ndarray
-    closed: np.ndarray
+    points: np.ndarray = field(repr=False)      # a short repr: the figures, not every point
+    bounds: np.ndarray = field(repr=False)
+    closed: np.ndarray = field(repr=False)
     length: float
     mode: str = ""
     last_step: float | None = None            # --step: the final, shorter step of the last piece
-    last_steps: list = field(default_factory=list)
+    last_steps: list = field(default_factory=list, repr=False)
     vertex_optimum: float | None = None        # --tolerance: ∫√(κ/(8E)) ds, the asymptotic optimum
     tolerance: float | None = None
 

@@ -447,15 +447,15 @@ class Certificate:
 
     alpha: float
     closed: bool
-    path: Path | None = None
-    point_origin: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.intp))
-    corner_violations: list = field(default_factory=list)   # [(input waypoint, angle rad)]
+    path: Path | None = field(default=None, repr=False)
+    point_origin: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=np.intp), repr=False)
+    corner_violations: list = field(default_factory=list, repr=False)   # [(input waypoint, angle rad)]
     corners_split: bool = False
-    local: list = field(default_factory=list)               # [global segment]
-    overlap_pairs: np.ndarray = field(default_factory=lambda: np.empty((0, 2), dtype=np.intp))
-    crossing_pairs: np.ndarray = field(default_factory=lambda: np.empty((0, 2), dtype=np.intp))
-    joins_failed: list = field(default_factory=list)        # [(global seg a, global seg b)]
-    adjacent_failed: list = field(default_factory=list)     # α ≠ ½: adjacent pairs failing the hull test
+    local: list = field(default_factory=list, repr=False)               # [global segment]
+    overlap_pairs: np.ndarray = field(default_factory=lambda: np.empty((0, 2), dtype=np.intp), repr=False)
+    crossing_pairs: np.ndarray = field(default_factory=lambda: np.empty((0, 2), dtype=np.intp), repr=False)
+    joins_failed: list = field(default_factory=list, repr=False)        # [(global seg a, global seg b)]
+    adjacent_failed: list = field(default_factory=list, repr=False)     # α ≠ ½: adjacent pairs failing the hull test
     inserted_points: int = 0
     rounds: int = 0
     max_deviation_bound: float = 0.0

@@ -263,8 +263,9 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
+        from toolpath.report import certification_status
         motion_report = write_gcode_output(out, prep, cert.pieces, gcode, ctx.params.get("tolerance"),
-                                           decimals, _certification_status(cert), machine)
+                                           decimals, certification_status(cert), machine)
         for message in (motion_report or {}).get("warnings", []):
             warn(ctx, message)
         _finish(outs, report, cert, prep, motion=motion_report)
@@ -298,15 +299,6 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.samples} samples, final "
                    f"step {sampling.last_step:.17g} (step {step:g})", err=True)
     _finish(outs, report, cert, prep, length=sampling.length, samples=sampling.samples)
-
-
-def _certification_status(cert) -> str:
-    """One phrase for the G-code header."""
-    ok = getattr(cert, "certified", None)
-    if ok is None:
-        return "not checked"
-    return "certified (paper §3-5 rules hold)" if ok else \
-        "NOT certified: " + "; ".join(getattr(cert, "notes", None) or ["a rule was ignored"])
 
 
 def output_format(output, to) -> str:

@@ -9,14 +9,20 @@ class ToolpathError(Exception):
     exit_code = 1
 
 
-class UsageError(ToolpathError):
-    """Options that contradict each other or ask for something impossible (exit 2)."""
+class UsageError(ToolpathError, ValueError):
+    """Options that contradict each other or ask for something impossible (exit 2).
+
+    A ``ValueError`` too, so that library callers can catch it as one.
+    """
 
     exit_code = 2
 
 
-class InputError(ToolpathError):
-    """Bad input data (exit 3). The message names the source, the line and, where it helps, the column."""
+class InputError(ToolpathError, ValueError):
+    """Bad input data (exit 3). The message names the source, the line and, where it helps, the column.
+
+    A ``ValueError`` too, so that library callers can catch it as one.
+    """
 
     exit_code = 3
 

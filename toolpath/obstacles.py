@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from toolpath.curve import MAX_COORDINATE, edge_lengths
-from toolpath.errors import InputError
+from toolpath.errors import InputError, UsageError
 
 # Pairs evaluated per block in the exact distance (bounds the size of the temporaries).
 _BLOCK = 1 << 17
@@ -531,6 +531,8 @@ def certify_with_clearance(prep, obstacles: Obstacles, clearance: float, corners
         try:
             cert = certify(P, prep.alpha, prep.closed, corners, overlaps, origin=O,
                            allow_crossings=True, lines=lines)
+        except (UsageError, InputError):     # ValueErrors too, but already the user's own message
+            raise
         except ValueError as exc:
             from toolpath.pipeline import input_error
             raise input_error(exc, prep) from None

@@ -79,6 +79,8 @@ def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
     try:
         return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
                        origin=input_origin(prep), corners_found=corners_found, lines=input_lines(prep)[1])
+    except (UsageError, InputError):         # ValueErrors too, but already the user's own message
+        raise
     except ValueError as exc:
         raise input_error(exc, prep) from None
 
@@ -112,6 +114,8 @@ def sample_path(curves: list[Curve], count: int | None = None, step: float | Non
     from toolpath.arclength import sample_path as _sample_path
     try:
         return _sample_path(curves, step=step, count=count, tolerance=tolerance)
+    except (UsageError, InputError):
+        raise
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 

@@ -94,6 +94,15 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
     return report
 
 
+def certification_status(cert) -> str:
+    """One phrase for the G-code header (``toolpath smooth -o part.nc`` and :meth:`toolpath.Result.to_gcode`)."""
+    ok = getattr(cert, "certified", None)
+    if ok is None:
+        return "not checked"
+    return "certified (paper §3-5 rules hold)" if ok else \
+        "NOT certified: " + "; ".join(getattr(cert, "notes", None) or ["a rule was ignored"])
+
+
 def summary_text(report: dict) -> str:
     """The human summary ``toolpath check`` prints: the verdict, then every violation, one per line."""
     out = []

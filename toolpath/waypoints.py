@@ -26,10 +26,19 @@ MIN_INPUT_EXTENT = 1e-60
 
 @dataclass
 class Waypoints:
-    """Points of shape ``(n, d)`` with, for each, the 1-based input line it came from (0: unknown)."""
+    """Points of shape ``(n, d)`` with, for each, the 1-based input line it came from (0: unknown).
+
+    What :func:`toolpath.read` returns; ``numpy.asarray(wp)`` gives the points.
+
+    Examples
+    --------
+    >>> wp = Waypoints([[0, 0], [1, 0], [1, 1]])
+    >>> len(wp), wp.lines.tolist()
+    (3, [0, 0, 0])
+    """
 
     points: np.ndarray
-    lines: np.ndarray
+    lines: np.ndarray | None = None   # None: unknown for every point
     source: str = "<input>"
     times: np.ndarray | None = None
     columns: tuple = ()
@@ -38,7 +47,11 @@ class Waypoints:
 
     def __post_init__(self):
         self.points = np.asarray(self.points, dtype=float)
-        self.lines = np.asarray(self.lines, dtype=np.int64)
+        self.lines = (np.zeros(len(self.points), dtype=np.int64) if self.lines is None
+                      else np.asarray(self.lines, dtype=np.int64))
+
+    def __array__(self, dtype=None, copy=None):
+        return self.points if dtype is None else self.points.astype(dtype)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -92,8 +105,17 @@ def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: 
     The first and last waypoints are always kept (the path's ends are where the user put them). Merging
     repeats until no short edge is left, since removing a point can leave its neighbours close. For a
     closed path a last point that repeats the first is dropped: the curve wraps by itself.
-    Raises :class:`InputError` when fewer than 2 (closed: 3) distinct waypoints remain.
+    Raises :class:`InputError` when fewer than 2 (closed: 3) distinct waypoints remain. ``wp`` may be
+    an ``(n, d)`` array.
+
+    Examples
+    --------
+    >>> m = merge_duplicates([[0, 0], [0, 0], [1, 0], [1, 1]])
+    >>> m.waypoints.points.tolist(), m.merged
+    ([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]], 1)
     """
+    if not isinstance(wp, Waypoints):
+        wp = Waypoints(wp)
     check_values(wp)
     P = wp.points
     if len(P) == 0:

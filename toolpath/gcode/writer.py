@@ -9,6 +9,7 @@ the smallest radius mismatch is kept; a mismatch beyond :data:`ARC_RADIUS_TOL` i
 
 from __future__ import annotations
 
+import copy
 import re
 import textwrap
 from dataclasses import dataclass, field, replace
@@ -58,6 +59,7 @@ class GcodeSettings:
             raise UsageError(f"--units must be mm or in, got {self.units!r}")
         get_dialect(self.dialect)
         s = GcodeSettings(**{k: getattr(self, k) for k in self.__dataclass_fields__})
+        s.header = copy.deepcopy(self.header)     # the defaults are noted on the copy, not the caller's
         s.decimals = DEFAULT_DECIMALS[s.units] if s.decimals is None else s.decimals
         for name, default in (("feed", DEFAULT_FEED), ("plunge_feed", DEFAULT_PLUNGE)):
             value = getattr(s, name)

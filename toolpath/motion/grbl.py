@@ -53,8 +53,8 @@ def arc_segments(angular_travel, radius, tolerance):
 
     Examples
     --------
-    >>> int(arc_segments(np.pi / 2, 10.0, 0.002))
-    62
+    >>> int(arc_segments(np.pi / 2, 10.0, 0.002))     # floor(7.854 / 0.2)
+    39
     """
     angular_travel, radius = np.asarray(angular_travel, float), np.asarray(radius, float)
     return np.floor(np.abs(0.5 * angular_travel * radius) /

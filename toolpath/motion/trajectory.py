@@ -43,7 +43,7 @@ def trajectory(profile, rate: float) -> np.ndarray:
     >>> from toolpath import Curve
     >>> from toolpath.motion.feed import feed_profile
     >>> p = feed_profile(Curve(np.array([[0.0, 0.0], [10.0, 0.0]])), feed=5, vmax=[10, 10], amax=[10, 10])
-    >>> trajectory(p, 2)[:, 0].tolist()
+    >>> trajectory(p, 2)[:, 0].round(9).tolist()     # the last time is the profile's float duration
     [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]
     """
     t = sample_times(profile.duration, rate)
