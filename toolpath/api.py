@@ -115,7 +115,10 @@ def _obstacles(obstacles, clearance):
     from toolpath.obstacles import Obstacles, load_obstacles
     if isinstance(obstacles, Obstacles):
         return obstacles, clearance
-    paths = [obstacles] if isinstance(obstacles, (str, os.PathLike)) else list(obstacles)
+    try:
+        paths = [obstacles] if isinstance(obstacles, (str, os.PathLike)) else list(obstacles)
+    except TypeError:
+        paths = []
     if not paths or not all(isinstance(p, (str, os.PathLike)) for p in paths):
         raise UsageError("obstacles must be a mesh file name or a list of them")
     return load_obstacles(paths), clearance
