@@ -1,3 +1,4 @@
 from toolpath.cli import main
 
-main()
+if __name__ == "__main__":      # ``python -m toolpath``; importing it (pytest --doctest-modules) runs nothing
+    main()

@@ -89,6 +89,15 @@ class Curve(Pieces):
 
     Segment ``i`` runs from waypoint ``i`` to waypoint ``i + 1`` (``0`` after the last one when
     closed); its local parameter ``t`` in [0, 1] maps to knots ``sᵢ + t·aᵢ``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> c = Curve(np.array([[0, 0], [1, 0], [1.2, 0.4], [3, 2]]), alpha=0.5)
+    >>> c.n_segments, c.bezier.shape
+    (3, (3, 4, 2))
+    >>> c(np.array([0.0, 3.0])).tolist()           # the curve interpolates the waypoints
+    [[0.0, 0.0], [3.0, 2.0]]
     """
 
     def __init__(self, points, alpha: float = 0.5, closed: bool = False, lead=None, trail=None,

@@ -190,7 +190,20 @@ def detect_format(path: str, text: str) -> str:
 
 def read_waypoints(path: str, fmt: str | None = None, columns: str | None = None,
                    time_column: str | None = None) -> Waypoints:
-    """Read waypoints from ``path`` (``-``: stdin) in ``fmt`` (None: inferred), in one pass."""
+    """Read waypoints from ``path`` (``-``: stdin) in ``fmt`` (None: inferred), in one pass.
+
+    :func:`toolpath.read` does the same and also reads text.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> path = os.path.join(tempfile.mkdtemp(), "path.csv")
+    >>> with open(path, "w") as f:
+    ...     _ = f.write("x,y\\n0,0\\n3,4\\n")
+    >>> wp = read_waypoints(path)
+    >>> wp.points.tolist(), wp.lines.tolist()
+    ([[0.0, 0.0], [3.0, 4.0]], [2, 3])
+    """
     if fmt is not None and fmt not in INPUT_FORMATS:
         raise UsageError(f"unknown input format {fmt!r}; choose one of {', '.join(INPUT_FORMATS)}")
     source = source_name(path)
