@@ -22,7 +22,8 @@ import math
 import numbers
 import os
 import re
-from typing import Any, Iterable, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -480,7 +481,7 @@ def check(points: Any, *, alpha: float = 0.5, closed: bool = False, obstacles: A
     return Report(make_report(cert, prep))
 
 
-def read(source: str | os.PathLike | Iterable[str], *, format: str | None = None,
+def read(source: str | os.PathLike, *, format: str | None = None,
          columns: str | Sequence[str | int] | None = None) -> Waypoints:
     """Read waypoints from a file or from text: CSV, a planner's matrix, JSON or G-code.
 
