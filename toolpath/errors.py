@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["InputError", "NotCertifiedError", "ToolpathError", "UsageError"]
+
 
 class ToolpathError(Exception):
     """Base class: an error that is the user's to fix, never a bug.
