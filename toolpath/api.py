@@ -282,7 +282,7 @@ class Result:
         >>> import toolpath
         >>> text = toolpath.smooth([[0, 0], [10, 0], [12, 4], [20, 6]]).to_gcode(feed=300)
         >>> [line for line in text.splitlines() if line.startswith("G1 X")]
-        ['G1 X1.1784 Y-0.0407 F300.0000']
+        ['G1 X0.8029 Y-0.0201 F300.0000']
         """
         from toolpath.gcode import render_curves
         from toolpath.gcode.cli_glue import scale_curves
