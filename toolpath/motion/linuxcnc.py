@@ -21,8 +21,10 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
-Not modelled (say so in a report): line-arc and arc-arc blend arcs, the consumption of very short lines
-into blend arcs, parabolic blends, G5 splines (refused by the reader), the servo-period rounding of each
+- What is left of a line between two blend arcs, if the next arc's speed crosses it in under 4 servo
+  periods (ARC_BLEND_GAP_CYCLES; blendCheckConsume), is consumed into that arc: it runs at the arc's speed.
+
+Not modelled (say so in a report): line-arc and arc-arc blend arcs, parabolic blends, G5 splines (refused by the reader), the servo-period rounding of each
 segment (about half a period per stop).
 """
 
@@ -43,6 +45,7 @@ RATIO_NORMAL = math.sqrt(1 - RATIO_TANGENTIAL ** 2)
 KINK_RATIO = 0.1                 # [TRAJ] ARC_BLEND_KINK_RATIO default
 SHARP_CORNER = math.radians(2.0)
 TOLERANCE_RATIO = 0.25
+GAP_CYCLES = 4                   # [TRAJ] ARC_BLEND_GAP_CYCLES default
 
 
 def _arc_geometry(s, e, c, plane, cw, turns):
@@ -195,6 +198,13 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     trim_start = np.concatenate([[0.0], d_plan])
     trim_end = np.concatenate([d_plan, [0.0]])
     seg_len = np.maximum(length - trim_start - trim_end, 0.0)
+    # blendCheckConsume: what is left of the line before a blend arc, if the arc's speed would cross it in
+    # under ARC_BLEND_GAP_CYCLES servo periods, becomes the straight start of the blend arc (a line-arc
+    # segment run at the arc's speed), not a segment of its own held to length / (1.02 T).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        consume = blend_ll & (seg_len[:-1] < GAP_CYCLES * T * v_plan) & ~kind[:-1]
+    consumed = np.where(consume, seg_len[:-1], 0.0)
+    seg_len[:-1] -= consumed
     L = np.empty(n + m)
     V = np.empty(n + m)
     A = np.empty(n + m)
@@ -203,7 +213,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     line_out = np.empty(n + m, dtype=np.int64)
     L[0::2], V[0::2], A[0::2], P[0::2], C[0::2], line_out[0::2] = seg_len, vmax, acc, req, cap, line_no
     if m:
-        L[1::2] = np.where(blend_ll, arc_len, 0.0)
+        L[1::2] = np.where(blend_ll, arc_len + consumed, 0.0)
         V[1::2] = np.where(blend_ll, v_actual, np.inf)
         A[1::2] = np.where(blend_ll, a_b * RATIO_TANGENTIAL, np.inf)
         P[1::2] = np.where(blend_ll, v_actual, np.inf)
