@@ -15,17 +15,23 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   runs at ``min(v_plan, F)`` with half the acceleration. Nearly collinear joints (the direction change
   needs under ARC_BLEND_KINK_RATIO = 0.1 of the axes' acceleration at speed: tpSetupTangent) are tangent:
   no arc, the speed kept. A reversal within 2° stops.
-- Joints involving a G2/G3 arc are blended at the kink velocity (``v · 0.1 / acc_scale``), not with a
-  blend arc (LinuxCNC fits line-arc and arc-arc blend arcs; that is not modelled).
+- What is left of a line between two blend arcs, if the next arc's speed crosses it in under 4 servo
+  periods (ARC_BLEND_GAP_CYCLES; blendCheckConsume), is consumed into that arc: it runs at the arc's speed.
+- Joints involving a G2/G3 arc that are not tangent get a blend arc sized as between two lines along the
+  tangents at the joint (LinuxCNC's line-arc and arc-arc blend arcs, blendInit3FromArcArc and friends,
+  are fitted tangent to the arcs themselves; over the short distances a blend spans, that is about the
+  same arc). Taking them as kinks at ``v · 0.1 / acc_scale`` instead predicted toolpath's ``--arcs``
+  contour, whose arcs meet at kinks of up to 8°, 19 % slower than LinuxCNC 2.9 ran it.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
-- What is left of a line between two blend arcs, if the next arc's speed crosses it in under 4 servo
-  periods (ARC_BLEND_GAP_CYCLES; blendCheckConsume), is consumed into that arc: it runs at the arc's speed.
+Not modelled (say so in a report): the exact geometry of line-arc and arc-arc blend arcs, parabolic blends,
+G5 splines (refused by the reader), the servo-period rounding of each segment (about half a period per
+stop).
 
-Not modelled (say so in a report): line-arc and arc-arc blend arcs, parabolic blends, G5 splines (refused by the reader), the servo-period rounding of each
-segment (about half a period per stop).
+Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits) by
+benchmarks/linuxcnc_time.py.
 """
 
 from __future__ import annotations
@@ -156,7 +162,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     # tangent joints lower both segments' acceleration by the kink's share (tcSetKinkProperties)
     reduce = np.where(tangent, acc_scale, 0.0)
     acc = acc * (1 - np.concatenate([[0.0], reduce])) * (1 - np.concatenate([reduce, [0.0]]))
-    blend_ll = ~stop & ~tangent & ~arc_joint
+    blend_ll = ~stop & ~tangent
 
     # Blend arcs between lines (blendComputeParameters), all at once.
     theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the lines
