@@ -152,6 +152,13 @@ def display(ini: str) -> int:
 
     s, c = linuxcnc.stat(), linuxcnc.command()
     results = {}
+    # milltask's pid: if it dies (it did once, when another process ran the host out of memory) the status
+    # buffer goes stale and would look like a program that never ends.
+    task = [p for p in os.listdir("/proc") if p.isdigit() and _comm(p) == "milltask"]
+
+    def save():
+        with open(os.path.join(folder, "results.json"), "w") as fh:
+            json.dump(results, fh)
 
     def wait(pred, what, limit=60.0):
         t0 = time.time()
@@ -159,8 +166,10 @@ def display(ini: str) -> int:
             s.poll()
             if pred():
                 return
+            if task and not os.path.exists(f"/proc/{task[0]}"):
+                raise RuntimeError(f"milltask exited while waiting for {what}")
             time.sleep(0.02)
-        raise RuntimeError(f"timed out waiting for {what}")
+        raise RuntimeError(f"timed out after {limit:g} s waiting for {what}")
 
     try:
         c.state(linuxcnc.STATE_ESTOP_RESET)
@@ -189,13 +198,14 @@ def display(ini: str) -> int:
             c.auto(linuxcnc.AUTO_RUN, 0)
             wait(lambda: s.interp_state != linuxcnc.INTERP_IDLE or time.time() - t0 > 1.0, "program start")
             wait(lambda: s.interp_state == linuxcnc.INTERP_IDLE and s.inpos and s.queue == 0,
-                 "program end", limit=1800.0)
+                 f"the end of {job['name']}", limit=60.0 + 5 * job["predicted"])
             wall = time.time() - t0
             time.sleep(0.05)
             comp["index"] = 0
             err = linuxcnc.error_channel().poll()
             results[job["name"]] = {"wall": wall, "error": err and err[1]}
             say(job["name"], f"wall {wall:.2f} s", err)
+            save()
             time.sleep(0.3)
     except Exception as exc:                    # reported to the runner; LinuxCNC is shut down regardless
         say("failed:", repr(exc))
@@ -204,9 +214,16 @@ def display(ini: str) -> int:
         time.sleep(0.5)                         # let halsampler drain the FIFO
         sampler.terminate()
         sampler.wait()
-        with open(os.path.join(folder, "results.json"), "w") as fh:
-            json.dump(results, fh)
+        save()
     return 0
+
+
+def _comm(pid: str) -> str:
+    try:
+        with open(f"/proc/{pid}/comm") as fh:
+            return fh.read().strip()
+    except OSError:
+        return ""
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -310,7 +327,7 @@ def main() -> None:
             t0 = time.time()
             predicted[name] = predict(text, machine)
             predicted[name]["_ms"] = (time.time() - t0) * 1000
-            jobs.append({"name": name, "file": out})
+            jobs.append({"name": name, "file": out, "predicted": float(predicted[name]["time"])})
     with open(os.path.join(folder, "jobs.json"), "w") as fh:
         json.dump(jobs, fh)
 
@@ -329,12 +346,17 @@ def main() -> None:
             os.killpg(proc.pid, 9)
             proc.wait()
             print(f"LinuxCNC did not finish within {args.timeout:g} s: killed (see {folder})")
+            # rtapi_app and linuxcncsvr leave the launcher's process group; halrun -U stops them
+            subprocess.run(["halrun", "-U"], env=env, stdout=log, stderr=subprocess.STDOUT, timeout=60)
     print(f"LinuxCNC session: {time.time() - t0:.0f} s wall, launcher exit {proc.returncode}, folder {folder}")
     try:
         with open(os.path.join(folder, "results.json")) as fh:
             results = json.load(fh)
-    except FileNotFoundError:
-        sys.exit(f"no results: see {folder}/launcher.log and display.log")
+    except FileNotFoundError:               # the samples still hold whatever ran
+        print(f"the display program wrote no results: see {folder}/launcher.log and display.log")
+        results = {}
+    if not os.path.exists(os.path.join(folder, "samples.txt")):
+        sys.exit(f"no samples: LinuxCNC did not run (see {folder}/launcher.log, /tmp/linuxcnc.debug.*)")
     if "_failure" in results:
         print("display program failed:", results["_failure"])
     measured = measured_times(os.path.join(folder, "samples.txt"), len(jobs), SERVO_PERIOD)
