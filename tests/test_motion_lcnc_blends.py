@@ -80,3 +80,35 @@ def test_kinked_arc_joints_are_blended_at_speed():
     t = r["time"].sum()
     assert length / F + F / 508.0 - 1e-9 <= t <= length / F + F / A_ARC + 1e-9
     assert r["exit"][:-1].min() > 0.9 * F
+
+
+def ccw_arc(pos, heading, r, sweep):
+    """End point, centre offset (I, J) and end heading of a G3 arc from ``pos`` heading ``heading``."""
+    centre = pos + r * np.array([-math.sin(heading), math.cos(heading)])
+    end = centre + r * np.array([math.sin(heading + sweep), -math.cos(heading + sweep)])
+    return end, centre - pos, heading + sweep
+
+
+def test_convex_arc_joint_blend_uses_the_secant_by_hand():
+    # Two G3 arcs (r 5 mm, 0.6 rad each) meeting at a 10 degree kink that turns the way they do
+    # ("convex", blendInit3FromArcArc): phi1_max = 2/3 of the first arc, phi2_max = 1/3 of the second;
+    # theta = theta_tan - phi_max / 4 for each; usable lengths r sin(phi_max / 4); then
+    # blendComputeParameters: d = min(L1, L2, cos(theta) P / (1 - sin(theta))), R = d tan(theta),
+    # v = sqrt(0.866 a R) -- under the feed here, so it is the blend arc's speed.
+    r, sweep, kink = 5.0, 0.6, math.radians(10.0)
+    end1, ij1, h = ccw_arc(np.zeros(2), 0.0, r, sweep)
+    end2, ij2, _ = ccw_arc(end1, h + kink, r, sweep)
+    text = (f"G21 G90 G64 P0.01\nG1 X0 Y0 F1200\nG3 X{end1[0]:.6f} Y{end1[1]:.6f} I{ij1[0]:.6f} J{ij1[1]:.6f}\n"
+            f"G3 X{end2[0]:.6f} Y{end2[1]:.6f} I{ij2[0]:.6f} J{ij2[1]:.6f}\nM2\n")
+    theta_tan = (math.pi - kink) / 2
+    phi1, phi2 = 2 * sweep / 3, sweep / 3
+    theta = theta_tan - max(phi1, phi2) / 4
+    d = min(r * math.sin(phi1 / 4), r * math.sin(phi2 / 4), math.cos(theta) * 0.01 / (1 - math.sin(theta)))
+    v = math.sqrt(math.sqrt(0.75) * 508 * d * math.tan(theta))
+    assert 5 < v < F                                   # the blend, not the feed, binds
+    res = run(text)
+    assert len(res["time"]) == 3                       # arc, blend arc, arc
+    assert res["peak"][1] == pytest.approx(v, rel=1e-6)
+    # taken along the tangents (no secant) the same corner would blend faster: the rule matters here
+    d_tan = min(r * phi1, r * phi2, math.cos(theta_tan) * 0.01 / (1 - math.sin(theta_tan)))
+    assert math.sqrt(math.sqrt(0.75) * 508 * d_tan * math.tan(theta_tan)) > 1.5 * v

@@ -17,21 +17,25 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   no arc, the speed kept. A reversal within 2° stops.
 - What is left of a line between two blend arcs, if the next arc's speed crosses it in under 4 servo
   periods (ARC_BLEND_GAP_CYCLES; blendCheckConsume), is consumed into that arc: it runs at the arc's speed.
-- Joints involving a G2/G3 arc that are not tangent get a blend arc sized as between two lines along the
-  tangents at the joint (LinuxCNC's line-arc and arc-arc blend arcs, blendInit3FromArcArc and friends,
-  are fitted tangent to the arcs themselves; over the short distances a blend spans, that is about the
-  same arc). Taking them as kinks at ``v · 0.1 / acc_scale`` instead predicted toolpath's ``--arcs``
-  contour, whose arcs meet at kinks of up to 8°, 19 % slower than LinuxCNC 2.9 ran it.
+- Joints involving a G2/G3 arc that are not tangent get a blend arc as LinuxCNC sets it up
+  (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before and 1/3 of the arc after the
+  joint, where the corner turns the way an arc does its secant replaces its tangent (θ less φ_max / 4,
+  length the half chord ``r sin(φ_max / 4)``), two arcs with θ < π/12 get none; then the line formulas
+  above. Not modelled: the projection onto the arcs and its tolerance check (blendArcArcPostProcess), the
+  refusal of non-coplanar (helical) arcs. Taking all arc joints as kinks at ``v · 0.1 / acc_scale``
+  instead predicted toolpath's ``--arcs`` programs 19-70 % slow.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
-Not modelled (say so in a report): the exact geometry of line-arc and arc-arc blend arcs, parabolic blends,
+Not modelled (say so in a report): the arc blends' projection and coplanarity checks, parabolic blends,
 G5 splines (refused by the reader), the servo-period rounding of each segment (about half a period per
 stop).
 
-Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits) by
-benchmarks/linuxcnc_time.py.
+Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits, F2000) by
+benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.4 % (0.5-1.4 % fast); planar
+``--arcs`` programs within 2.4 %; the helix's helical ``--arcs`` 13.6 % fast (LinuxCNC refuses blend arcs
+between helical arcs and slows at those joints; not modelled).
 """
 
 from __future__ import annotations
@@ -75,7 +79,10 @@ def _arc_geometry(s, e, c, plane, cw, turns):
         t[a0], t[a1] = -sign * vec[1] * abs(travel) * radius, sign * vec[0] * abs(travel) * radius
         t[lin] = h
         return t / np.linalg.norm(t)
-    return length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1)
+    normal = np.zeros(3)
+    normal[lin] = 1.0                    # e_a0 x e_a1 for the plane's axis order: G2/G3 turn about it
+    return (length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1),
+            abs(travel), normal * sign)
 
 
 def _segments(moves: prog.Moves, machine: Machine) -> dict:
@@ -97,17 +104,19 @@ def _segments(moves: prog.Moves, machine: Machine) -> dict:
         u = d[idx] / np.where(L > 0, L, 1.0)[:, None]
     t_in, t_out = u.copy(), u.copy()
     radius = np.zeros(len(idx))
+    sweep = np.zeros(len(idx))
+    turn_axis = np.zeros((len(idx), 3))            # an arc's turning axis (right-hand rule), lines 0
     a_max = machine.max_acceleration(u) if len(idx) else np.zeros(0)
     v_axes = machine.max_speed(u) if len(idx) else np.zeros(0)
     arc_rows = np.flatnonzero(is_arc[idx])
     for i in arc_rows:                              # arcs are few; each is one segment
         k = idx[i]
-        L[i], t_in[i], t_out[i], radius[i], axes = _arc_geometry(moves.start[k], moves.end[k], moves.centre[k],
-                                                                 moves.plane[k], kind[k] == prog.CW,
-                                                                 moves.turns[k])
+        L[i], t_in[i], t_out[i], radius[i], axes, sweep[i], turn_axis[i] = _arc_geometry(
+            moves.start[k], moves.end[k], moves.centre[k], moves.plane[k], kind[k] == prog.CW, moves.turns[k])
         a_max[i] = float(np.min(machine.amax[list(axes)]))
         v_axes[i] = float(np.min(machine.vmax[list(axes)]))
     return {"idx": idx, "arc": is_arc[idx], "length": L, "t_in": t_in, "t_out": t_out, "radius": radius,
+            "sweep": sweep, "turn_axis": turn_axis,
             "a_max": a_max, "v_axes": v_axes, "rapid": kind[idx] == prog.RAPID, "tol": moves.blend[idx],
             "stop_before": stop_before}
 
@@ -166,6 +175,31 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
 
     # Blend arcs between lines (blendComputeParameters), all at once.
     theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the lines
+    # Next to a G2/G3 arc (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before the
+    # joint and 1/3 of the arc after it may be used, phi_max = min(that angle, theta); where the corner
+    # turns the way the arc does ("convex", arcConvexTest) the arc's secant over phi_max / 2 stands in for
+    # its tangent, so theta shrinks by phi_max / 4 and the usable length is the half chord
+    # r sin(phi_max / 4), else it is r phi_max. Between two arcs theta < pi/12 fails: no blend arc.
+    L1, L2 = 0.5 * length[:-1], 0.5 * length[1:]
+    arc_fail = np.zeros(m, dtype=bool)
+    if m and kind.any():
+        sweep, axis_turn = g["sweep"], g["turn_axis"]
+        corner = np.cross(t1, t2)
+        theta_tan = theta.copy()
+        for side, share, rows in ((0, 2.0 / 3.0, slice(None, -1)), (1, 1.0 / 3.0, slice(1, None))):
+            is_arc = kind[rows]
+            convex = is_arc & (np.einsum("ij,ij->i", corner, axis_turn[rows]) > 0)
+            phi_max = np.minimum(sweep[rows] * share, np.where(convex, theta_tan, np.pi / 2))
+            r = radius[rows]
+            theta = np.where(convex, np.minimum(theta, theta_tan - phi_max / 4), theta)
+            lim = np.where(convex, np.sin(phi_max / 4) * r, phi_max * r)
+            if side == 0:
+                L1 = np.where(is_arc, lim, L1)
+            else:
+                L2 = np.where(is_arc, lim, L2)
+        arc_fail = kind[:-1] & kind[1:] & (theta < np.pi / 12)
+        theta = np.clip(theta, 1e-9, np.pi / 2)
+    blend_ll &= ~arc_fail
     phi = np.pi - 2 * theta
     T1 = np.where(tol[:-1] > 0, np.where(np.isfinite(tol[:-1]), tol[:-1], 0.0), 0.0)
     T2 = np.where(tol[1:] > 0, np.where(np.isfinite(tol[1:]), tol[1:], 0.0), 0.0)
@@ -176,7 +210,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     a_nb = a_b * RATIO_NORMAL
     with np.errstate(divide="ignore", invalid="ignore"):
         d_tol = np.cos(theta) * Tb / (1 - np.sin(theta))
-        d_geom = np.minimum.reduce([0.5 * length[:-1], 0.5 * length[1:], d_tol]) if m else np.zeros(0)
+        d_geom = np.minimum.reduce([L1, L2, d_tol]) if m else np.zeros(0)
         R_geom = np.tan(theta) * d_geom
         v_goal = np.maximum(req[:-1], req[1:]) * scale
         v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]))
