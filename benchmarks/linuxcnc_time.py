@@ -22,9 +22,22 @@ host is, since LinuxCNC's planner advances by the nominal period per servo call.
 servo periods at zero velocity inside the run (planner stops, or the queue starving) and any FIFO overruns
 (samples lost; the figure is then unreliable and flagged).
 
-Running as root: rtapi_app drops to ``RTAPI_UID`` (65534 unless set) and its FIFO lives under
-``RTAPI_FIFO_PATH`` (a socket file in a world-writable temporary folder). Only one LinuxCNC runs per host (/tmp/linuxcnc.lock).
-Needs linuxcnc-uspace; the tests do not.
+Running as root: rtapi_app drops to ``RTAPI_UID`` (65534 unless set) and its master's socket is
+``RTAPI_FIFO_PATH``, a socket *file* in a world-writable temporary folder (a folder there makes the master
+fail: "Waited 3 seconds for master", "insmod for tpmod failed"). Only one LinuxCNC runs per host
+(/tmp/linuxcnc.lock): run one benchmark at a time. The session takes about 2 minutes for the 12 programs
+(the planner runs in real time). If milltask dies (it did once while another process ran the host out of
+memory) the display program notices, stops, and whatever was sampled is still measured. Needs
+linuxcnc-uspace and the system python3's ``linuxcnc`` module; the tests do not.
+
+Last run (model after the blend fixes of this branch): G1 lines at 0.01 and 0.002 mm 0.5-1.4 % short of
+LinuxCNC (contour 5.813 / 5.860 s, helix 11.568 / 11.624 s, curls 4.689 / 4.750 s, wiggly 7.331 /
+7.383 s at 0.01 mm); planar --arcs 0.4-2.4 % short; the helix's helical --arcs 13.65 % short (11.989 /
+13.884 s: LinuxCNC makes no blend arcs between helical arcs, not modelled). Before those fixes the model
+was up to 120 % long (helix lines at 0.002 mm: 25.6 s).
+
+What works: all 12 programs run; LinuxCNC reports no errors; no samples are lost; the measured times
+repeat to the servo period between runs (the planner's time does not depend on the host's load).
 """
 
 from __future__ import annotations
@@ -139,7 +152,7 @@ def display(ini: str) -> int:
     folder = os.path.dirname(os.path.abspath(ini))
     with open(os.path.join(folder, "jobs.json")) as fh:
         jobs = json.load(fh)
-    log = open(os.path.join(folder, "display.log"), "w")
+    log = open(os.path.join(folder, "display.log"), "w")  # noqa: SIM115 -- open for the whole session
 
     def say(*args):
         print(*args, file=log, flush=True)
@@ -196,7 +209,8 @@ def display(ini: str) -> int:
             c.wait_complete()
             t0 = time.time()
             c.auto(linuxcnc.AUTO_RUN, 0)
-            wait(lambda: s.interp_state != linuxcnc.INTERP_IDLE or time.time() - t0 > 1.0, "program start")
+            wait(lambda t0=t0: s.interp_state != linuxcnc.INTERP_IDLE or time.time() - t0 > 1.0,
+                 "program start")
             wait(lambda: s.interp_state == linuxcnc.INTERP_IDLE and s.inpos and s.queue == 0,
                  f"the end of {job['name']}", limit=60.0 + 5 * job["predicted"])
             wall = time.time() - t0
@@ -207,7 +221,7 @@ def display(ini: str) -> int:
             say(job["name"], f"wall {wall:.2f} s", err)
             save()
             time.sleep(0.3)
-    except Exception as exc:                    # reported to the runner; LinuxCNC is shut down regardless
+    except Exception as exc:  # noqa: BLE001 -- reported to the runner; LinuxCNC is shut down regardless
         say("failed:", repr(exc))
         results["_failure"] = repr(exc)
     finally:
@@ -285,6 +299,7 @@ def write_config(folder: str) -> str:
 def main() -> None:
     sys.path.insert(0, ROOT)
     import numpy as np
+
     from toolpath.motion import load_machine, predict
     sys.path.insert(0, HERE)
     from grbl_time import curls, wiggly
@@ -347,7 +362,8 @@ def main() -> None:
             proc.wait()
             print(f"LinuxCNC did not finish within {args.timeout:g} s: killed (see {folder})")
             # rtapi_app and linuxcncsvr leave the launcher's process group; halrun -U stops them
-            subprocess.run(["halrun", "-U"], env=env, stdout=log, stderr=subprocess.STDOUT, timeout=60)
+            subprocess.run(["halrun", "-U"], env=env, stdout=log, stderr=subprocess.STDOUT, timeout=60,
+                           check=False)
     print(f"LinuxCNC session: {time.time() - t0:.0f} s wall, launcher exit {proc.returncode}, folder {folder}")
     try:
         with open(os.path.join(folder, "results.json")) as fh:

@@ -22,7 +22,7 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   joint, where the corner turns the way an arc does its secant replaces its tangent (θ less φ_max / 4,
   length the half chord ``r sin(φ_max / 4)``), two arcs with θ < π/12 get none; then the line formulas
   above. Not modelled: the projection onto the arcs and its tolerance check (blendArcArcPostProcess), the
-  refusal of non-coplanar (helical) arcs. Taking all arc joints as kinks at ``v · 0.1 / acc_scale``
+  refusal of non-coplanar (helical) arcs (tpCreateArcArcBlend). Taking all arc joints as kinks at ``v · 0.1 / acc_scale``
   instead predicted toolpath's ``--arcs`` programs 19-70 % slow.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
@@ -34,8 +34,9 @@ stop).
 
 Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits, F2000) by
 benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.4 % (0.5-1.4 % fast); planar
-``--arcs`` programs within 2.4 %; the helix's helical ``--arcs`` 13.6 % fast (LinuxCNC refuses blend arcs
-between helical arcs and slows at those joints; not modelled).
+``--arcs`` programs within 2.4 %; the helix's helical ``--arcs`` 13.6 % fast (LinuxCNC's coplanarity
+checks in tpCreateArcArcBlend refuse blend arcs between helical arcs, and what it does at those joints
+instead, slowing to 6-18 mm/s, is not modelled).
 """
 
 from __future__ import annotations
