@@ -15,15 +15,28 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   runs at ``min(v_plan, F)`` with half the acceleration. Nearly collinear joints (the direction change
   needs under ARC_BLEND_KINK_RATIO = 0.1 of the axes' acceleration at speed: tpSetupTangent) are tangent:
   no arc, the speed kept. A reversal within 2° stops.
-- Joints involving a G2/G3 arc are blended at the kink velocity (``v · 0.1 / acc_scale``), not with a
-  blend arc (LinuxCNC fits line-arc and arc-arc blend arcs; that is not modelled).
+- What is left of a line between two blend arcs, if the next arc's speed crosses it in under 4 servo
+  periods (ARC_BLEND_GAP_CYCLES; blendCheckConsume), is consumed into that arc: it runs at the arc's speed.
+- Joints involving a G2/G3 arc that are not tangent get a blend arc as LinuxCNC sets it up
+  (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before and 1/3 of the arc after the
+  joint, where the corner turns the way an arc does its secant replaces its tangent (θ less φ_max / 4,
+  length the half chord ``r sin(φ_max / 4)``), two arcs with θ < π/12 get none; then the line formulas
+  above. Not modelled: the projection onto the arcs and its tolerance check (blendArcArcPostProcess), the
+  refusal of non-coplanar (helical) arcs (tpCreateArcArcBlend). Taking all arc joints as kinks at ``v · 0.1 / acc_scale``
+  instead predicted toolpath's ``--arcs`` programs 19-70 % slow.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
-Not modelled (say so in a report): line-arc and arc-arc blend arcs, the consumption of very short lines
-into blend arcs, parabolic blends, G5 splines (refused by the reader), the servo-period rounding of each
-segment (about half a period per stop).
+Not modelled (say so in a report): the arc blends' projection and coplanarity checks, parabolic blends,
+G5 splines (refused by the reader), the servo-period rounding of each segment (about half a period per
+stop).
+
+Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits, F2000) by
+benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.4 % (0.5-1.4 % fast); planar
+``--arcs`` programs within 2.4 %; the helix's helical ``--arcs`` 13.6 % fast (LinuxCNC's coplanarity
+checks in tpCreateArcArcBlend refuse blend arcs between helical arcs, and what it does at those joints
+instead, slowing to 6-18 mm/s, is not modelled).
 """
 
 from __future__ import annotations
@@ -43,6 +56,7 @@ RATIO_NORMAL = math.sqrt(1 - RATIO_TANGENTIAL ** 2)
 KINK_RATIO = 0.1                 # [TRAJ] ARC_BLEND_KINK_RATIO default
 SHARP_CORNER = math.radians(2.0)
 TOLERANCE_RATIO = 0.25
+GAP_CYCLES = 4                   # [TRAJ] ARC_BLEND_GAP_CYCLES default
 
 
 def _arc_geometry(s, e, c, plane, cw, turns):
@@ -66,7 +80,10 @@ def _arc_geometry(s, e, c, plane, cw, turns):
         t[a0], t[a1] = -sign * vec[1] * abs(travel) * radius, sign * vec[0] * abs(travel) * radius
         t[lin] = h
         return t / np.linalg.norm(t)
-    return length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1)
+    normal = np.zeros(3)
+    normal[lin] = 1.0                    # e_a0 x e_a1 for the plane's axis order: G2/G3 turn about it
+    return (length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1),
+            abs(travel), normal * sign)
 
 
 def _segments(moves: prog.Moves, machine: Machine) -> dict:
@@ -88,17 +105,19 @@ def _segments(moves: prog.Moves, machine: Machine) -> dict:
         u = d[idx] / np.where(L > 0, L, 1.0)[:, None]
     t_in, t_out = u.copy(), u.copy()
     radius = np.zeros(len(idx))
+    sweep = np.zeros(len(idx))
+    turn_axis = np.zeros((len(idx), 3))            # an arc's turning axis (right-hand rule), lines 0
     a_max = machine.max_acceleration(u) if len(idx) else np.zeros(0)
     v_axes = machine.max_speed(u) if len(idx) else np.zeros(0)
     arc_rows = np.flatnonzero(is_arc[idx])
     for i in arc_rows:                              # arcs are few; each is one segment
         k = idx[i]
-        L[i], t_in[i], t_out[i], radius[i], axes = _arc_geometry(moves.start[k], moves.end[k], moves.centre[k],
-                                                                 moves.plane[k], kind[k] == prog.CW,
-                                                                 moves.turns[k])
+        L[i], t_in[i], t_out[i], radius[i], axes, sweep[i], turn_axis[i] = _arc_geometry(
+            moves.start[k], moves.end[k], moves.centre[k], moves.plane[k], kind[k] == prog.CW, moves.turns[k])
         a_max[i] = float(np.min(machine.amax[list(axes)]))
         v_axes[i] = float(np.min(machine.vmax[list(axes)]))
     return {"idx": idx, "arc": is_arc[idx], "length": L, "t_in": t_in, "t_out": t_out, "radius": radius,
+            "sweep": sweep, "turn_axis": turn_axis,
             "a_max": a_max, "v_axes": v_axes, "rapid": kind[idx] == prog.RAPID, "tol": moves.blend[idx],
             "stop_before": stop_before}
 
@@ -153,10 +172,35 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     # tangent joints lower both segments' acceleration by the kink's share (tcSetKinkProperties)
     reduce = np.where(tangent, acc_scale, 0.0)
     acc = acc * (1 - np.concatenate([[0.0], reduce])) * (1 - np.concatenate([reduce, [0.0]]))
-    blend_ll = ~stop & ~tangent & ~arc_joint
+    blend_ll = ~stop & ~tangent
 
     # Blend arcs between lines (blendComputeParameters), all at once.
     theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the lines
+    # Next to a G2/G3 arc (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before the
+    # joint and 1/3 of the arc after it may be used, phi_max = min(that angle, theta); where the corner
+    # turns the way the arc does ("convex", arcConvexTest) the arc's secant over phi_max / 2 stands in for
+    # its tangent, so theta shrinks by phi_max / 4 and the usable length is the half chord
+    # r sin(phi_max / 4), else it is r phi_max. Between two arcs theta < pi/12 fails: no blend arc.
+    L1, L2 = 0.5 * length[:-1], 0.5 * length[1:]
+    arc_fail = np.zeros(m, dtype=bool)
+    if m and kind.any():
+        sweep, axis_turn = g["sweep"], g["turn_axis"]
+        corner = np.cross(t1, t2)
+        theta_tan = theta.copy()
+        for side, share, rows in ((0, 2.0 / 3.0, slice(None, -1)), (1, 1.0 / 3.0, slice(1, None))):
+            is_arc = kind[rows]
+            convex = is_arc & (np.einsum("ij,ij->i", corner, axis_turn[rows]) > 0)
+            phi_max = np.minimum(sweep[rows] * share, np.where(convex, theta_tan, np.pi / 2))
+            r = radius[rows]
+            theta = np.where(convex, np.minimum(theta, theta_tan - phi_max / 4), theta)
+            lim = np.where(convex, np.sin(phi_max / 4) * r, phi_max * r)
+            if side == 0:
+                L1 = np.where(is_arc, lim, L1)
+            else:
+                L2 = np.where(is_arc, lim, L2)
+        arc_fail = kind[:-1] & kind[1:] & (theta < np.pi / 12)
+        theta = np.clip(theta, 1e-9, np.pi / 2)
+    blend_ll &= ~arc_fail
     phi = np.pi - 2 * theta
     T1 = np.where(tol[:-1] > 0, np.where(np.isfinite(tol[:-1]), tol[:-1], 0.0), 0.0)
     T2 = np.where(tol[1:] > 0, np.where(np.isfinite(tol[1:]), tol[1:], 0.0), 0.0)
@@ -167,7 +211,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     a_nb = a_b * RATIO_NORMAL
     with np.errstate(divide="ignore", invalid="ignore"):
         d_tol = np.cos(theta) * Tb / (1 - np.sin(theta))
-        d_geom = np.minimum.reduce([0.5 * length[:-1], 0.5 * length[1:], d_tol]) if m else np.zeros(0)
+        d_geom = np.minimum.reduce([L1, L2, d_tol]) if m else np.zeros(0)
         R_geom = np.tan(theta) * d_geom
         v_goal = np.maximum(req[:-1], req[1:]) * scale
         v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]))
@@ -195,6 +239,13 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     trim_start = np.concatenate([[0.0], d_plan])
     trim_end = np.concatenate([d_plan, [0.0]])
     seg_len = np.maximum(length - trim_start - trim_end, 0.0)
+    # blendCheckConsume: what is left of the line before a blend arc, if the arc's speed would cross it in
+    # under ARC_BLEND_GAP_CYCLES servo periods, becomes the straight start of the blend arc (a line-arc
+    # segment run at the arc's speed), not a segment of its own held to length / (1.02 T).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        consume = blend_ll & (seg_len[:-1] < GAP_CYCLES * T * v_plan) & ~kind[:-1]
+    consumed = np.where(consume, seg_len[:-1], 0.0)
+    seg_len[:-1] -= consumed
     L = np.empty(n + m)
     V = np.empty(n + m)
     A = np.empty(n + m)
@@ -203,7 +254,7 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     line_out = np.empty(n + m, dtype=np.int64)
     L[0::2], V[0::2], A[0::2], P[0::2], C[0::2], line_out[0::2] = seg_len, vmax, acc, req, cap, line_no
     if m:
-        L[1::2] = np.where(blend_ll, arc_len, 0.0)
+        L[1::2] = np.where(blend_ll, arc_len + consumed, 0.0)
         V[1::2] = np.where(blend_ll, v_actual, np.inf)
         A[1::2] = np.where(blend_ll, a_b * RATIO_TANGENTIAL, np.inf)
         P[1::2] = np.where(blend_ll, v_actual, np.inf)
