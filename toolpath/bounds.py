@@ -273,6 +273,7 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
         t = np.clip(t, 0, 1)
         s = np.where(tinyA, 0.0, s)
         t = np.where(tinyA & ~tinyE, np.clip(F / E, 0, 1), t)
+        s = np.where(tinyE & ~tinyA, np.clip(-C / A, 0, 1), s)   # [b0, b1] a point: its foot on [a0, a1]
     s = np.nan_to_num(s)
     t = np.nan_to_num(t)
     diff = (a0 + s[:, None] * d1) - (b0 + t[:, None] * d2)
