@@ -224,3 +224,113 @@ def test_segments_two_apart_that_cross_are_not_certified():
     c = certify(P)
     assert not c.certified
     assert [0, 2] in c.overlap_pairs.tolist() or [0, 2] in c.crossing_pairs.tolist()
+
+
+# --- production --count / --step over split paths against quad + brentq ----------------------------------
+def _bezier_speed(B, t):
+    """|B'(t)| of one cubic Bézier (4, d) from its hodograph (3 (B₁ − B₀), …), Bernstein form."""
+    d0, d1, d2 = 3 * (B[1] - B[0]), 3 * (B[2] - B[1]), 3 * (B[3] - B[2])
+    return float(np.linalg.norm((1 - t) ** 2 * d0 + 2 * t * (1 - t) * d1 + t * t * d2))
+
+
+class _ArcOracle:
+    """Arc length of Bézier pieces by adaptive quadrature, inverted by brentq: nothing of toolpath."""
+
+    def __init__(self, pieces):
+        from scipy.integrate import quad
+        self.pieces = [np.asarray(p, dtype=float) for p in pieces]
+        self.seg_len = [np.array([quad(lambda t, b=b: _bezier_speed(b, t), 0, 1, epsabs=1e-13,
+                                       epsrel=1e-13, limit=200)[0] for b in p]) for p in self.pieces]
+        self.lengths = np.array([x.sum() for x in self.seg_len])
+
+    def point(self, k, s):
+        """Point of piece k at arc length s from its start."""
+        from scipy.integrate import quad
+        from scipy.optimize import brentq
+        cum = np.concatenate([[0.0], np.cumsum(self.seg_len[k])])
+        i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(self.seg_len[k]) - 1))
+        b, r = self.pieces[k][i], s - cum[i]
+        if r <= 0:
+            t = 0.0
+        elif r >= self.seg_len[k][i]:
+            t = 1.0
+        else:
+            t = brentq(lambda x: quad(lambda y: _bezier_speed(b, y), 0, x, epsabs=1e-13, epsrel=1e-12)[0] - r,
+                       0, 1, xtol=1e-15)
+        return _de_casteljau(b, t)
+
+    def at(self, s):
+        """Point at arc length s along all pieces in turn."""
+        first = np.concatenate([[0.0], np.cumsum(self.lengths)])
+        k = int(np.clip(np.searchsorted(first, s, side="right") - 1, 0, len(self.pieces) - 1))
+        return self.point(k, s - first[k])
+
+
+def _de_casteljau(b, t):
+    p = [b[0], b[1], b[2], b[3]]
+    while len(p) > 1:
+        p = [(1 - t) * x + t * y for x, y in zip(p, p[1:])]
+    return p[0]
+
+
+_SPLIT = "x,y\n0,0\n10,0\n12,5\n3,1\n2,8\n9,9\n2,10\n"                # two corners under 60°: 3 pieces
+
+
+def _cli_rows(*args):
+    import os
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "toolpath", *args], input=_SPLIT.encode(), capture_output=True,
+                          env=dict(os.environ), timeout=120)
+    assert proc.returncode == 0, proc.stderr.decode()
+    return np.loadtxt(proc.stdout.decode().splitlines()[1:], delimiter=",", ndmin=2)
+
+
+def _cli_pieces():
+    import json
+    import os
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "toolpath", "smooth", "-", "--to", "bezier"], input=_SPLIT.encode(),
+                          capture_output=True, env=dict(os.environ), timeout=120)
+    assert proc.returncode == 0, proc.stderr.decode()
+    return [p["segments"] for p in json.loads(proc.stdout)["pieces"]]
+
+
+def test_cli_count_over_a_split_path_against_quadrature():
+    oracle = _ArcOracle(_cli_pieces())
+    assert len(oracle.pieces) == 3
+    n = 23
+    got = _cli_rows("smooth", "-", "--count", str(n))
+    total = oracle.lengths.sum()
+    want = np.array([oracle.at(k * total / (n - 1)) for k in range(n)])
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-8 * total)
+
+
+def test_cli_step_over_a_split_path_against_quadrature():
+    oracle = _ArcOracle(_cli_pieces())
+    S = 1.7
+    got = _cli_rows("smooth", "-", "--step", str(S))
+    want = []
+    for k, L in enumerate(oracle.lengths):          # every piece from its own start (an exact stop)
+        want += [oracle.point(k, j * S) for j in range(int(np.ceil(L / S)))]
+    want.append(oracle.point(len(oracle.lengths) - 1, oracle.lengths[-1]))
+    want = np.array(want)
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-8 * oracle.lengths.sum())
+
+
+@pytest.mark.parametrize("as_list", [True, False])
+def test_library_count_over_pieces_against_quadrature(as_list):
+    from toolpath.arclength import sample_path
+    P = np.loadtxt(_SPLIT.splitlines()[1:], delimiter=",")
+    cert = certify(P, corners="split", overlaps="refine")
+    assert cert.certified and cert.n_pieces == 3
+    oracle = _ArcOracle([c.bezier for c in cert.pieces])
+    n = 17
+    s = sample_path(cert.pieces if as_list else cert.path, count=n)
+    total = oracle.lengths.sum()
+    assert abs(s.length - total) <= 1e-10 * total
+    want = np.array([oracle.at(k * total / (n - 1)) for k in range(n)])
+    np.testing.assert_allclose(s.points, want, rtol=0, atol=1e-8 * total)
