@@ -58,3 +58,137 @@ def test_segments_two_apart_are_tested_by_check(tmp_path):
     assert proc.returncode == 4, proc.stdout + proc.stderr
     report = json.loads(proc.stdout)
     assert not report["certified"] and report["corners"]["violations"] == []
+
+
+# --- fast end-to-end cases and exact tests against independent computations ----------------------------
+def test_clean_closed_and_3d_paths_are_certified():
+    from tests.shapes import clean_contour, helix_ramp
+    for alpha in (0.5, 0.75, 1.0):
+        assert certify(clean_contour(40), alpha=alpha, closed=True).certified, alpha   # the wrap is adjacent
+        assert certify(helix_ramp(80), alpha=alpha).certified, alpha
+    # A closed triangle with corners of 45°, 45° and 90°: split at the two sharp ones, two pieces.
+    c = certify(np.array([[0.0, 0.0], [4.0, 0.0], [2.0, 2.0]]), closed=True, corners="split", overlaps="refine")
+    assert c.certified and c.n_pieces == 2 and [w for w, _ in c.corner_violations] == [0, 1]
+
+
+def _box_corners(a, b, r):
+    u = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    n = np.column_stack([-u[:, 1], u[:, 0]]) * r[:, None]
+    return np.stack([a - n, b - n, b + n, a + n], axis=1)                 # (m, 4, 2), counter-clockwise
+
+
+def _inside_convex(p, poly):
+    e = np.roll(poly, -1, axis=0) - poly
+    w = p - poly
+    return bool(np.all(e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0] >= -1e-12))
+
+
+def test_regions_overlap_against_polygon_and_capsule_geometry():
+    from tests.test_oracles import _segment_distance_oracle
+    from toolpath.certify import regions_overlap
+    rng = np.random.default_rng(21)
+    for dim in (2, 3):
+        k = 600
+        a = rng.uniform(0, 10, (2 * k, dim))
+        a[k:] = a[:k] + rng.uniform(-2, 2, (k, dim))
+        b = a + rng.normal(size=(2 * k, dim)) * rng.uniform(0.2, 4, (2 * k, 1))
+        r = rng.uniform(0.05, 1.2, 2 * k)
+        pairs = np.column_stack([np.arange(k), np.arange(k, 2 * k)])
+        got = regions_overlap(a, b, r, pairs)
+        i, j = pairs[:, 0], pairs[:, 1]
+        if dim == 3:
+            want = _segment_distance_oracle(a[i], b[i], a[j], b[j]) <= r[i] + r[j]
+        else:
+            C = _box_corners(a, b, r)
+            want = np.zeros(k, dtype=bool)
+            for q, (x, y) in enumerate(pairs):
+                ex = [(C[x, s], C[x, (s + 1) % 4]) for s in range(4)]
+                ey = [(C[y, s], C[y, (s + 1) % 4]) for s in range(4)]
+                p0, p1, q0, q1 = (np.array(v) for v in zip(*[(e[0], e[1], f[0], f[1]) for e in ex for f in ey]))
+                want[q] = (_segment_distance_oracle(p0, p1, q0, q1).min() <= 1e-12
+                           or _inside_convex(C[x, 0], C[y]) or _inside_convex(C[y, 0], C[x]))
+        assert 0.2 * k < want.sum() < 0.8 * k, want.sum()                  # both answers well represented
+        assert np.array_equal(got, want), np.flatnonzero(got != want)[:5]
+    # Exactly touching regions overlap (sound: touching counts): 2D boxes side by side and corner to
+    # corner, 3D capsules side by side and end to end; apart by a little, they do not.
+    pairs = np.array([[0, 1], [1, 2], [0, 3]])
+    a = np.array([[0.0, 0.0], [0.0, 3.0], [2.0, 0.0], [3.0, -1.0]])
+    b = np.array([[2.0, 0.0], [2.0, 3.0], [0.0, 0.0], [3.0, -4.0]])
+    assert regions_overlap(a, b, np.array([1.0, 2.0, 1.0, 1.0]), pairs).tolist() == [True] * 3
+    assert regions_overlap(a, b, np.array([1.0, 1.9, 1.0, 0.9]), pairs).tolist() == [False] * 3
+    a3 = np.array([[0.0, 0, 0], [0, 3, 0], [2, 0, 0], [5, 0, 0]])
+    b3 = np.array([[2.0, 0, 0], [2, 3, 0], [0, 0, 0], [7, 0, 0]])
+    assert regions_overlap(a3, b3, np.array([1.0, 2.0, 1.0, 2.0]), pairs).tolist() == [True] * 3
+    assert regions_overlap(a3, b3, np.array([1.0, 1.9, 1.0, 1.9]), pairs).tolist() == [False] * 3
+
+
+def test_candidate_phases_find_every_meeting_pair():
+    from toolpath.certify import (boxes_meet, candidate_pairs, candidate_pairs_of, region_boxes, regions_overlap,
+                                  sweep_pairs)
+    rng = np.random.default_rng(5)
+    for dim in (2, 3):
+        n = 300
+        a = rng.uniform(0, 30, (n, dim))
+        b = a + rng.normal(size=(n, dim))
+        r = rng.uniform(0.05, 1.5, n)
+        lo, hi = region_boxes(a, b, r)
+        np.testing.assert_array_equal(lo, np.minimum(a, b) - r[:, None])
+        np.testing.assert_array_equal(hi, np.maximum(a, b) + r[:, None])
+        I, J = np.triu_indices(n, 1)
+        meet = np.all((lo[I] <= hi[J]) & (lo[J] <= hi[I]), axis=1)
+        brute = {(int(x), int(y)) for x, y in zip(I[meet], J[meet])}
+        assert 50 < len(brute) < len(I) // 4
+        sw = sweep_pairs(lo, hi, 10 ** 6, block=64)
+        assert sorted(map(tuple, sw.tolist())) == sorted(brute)
+        assert sweep_pairs(lo, hi, len(brute) // 4) is None               # too dense: handed on
+        keep = sweep_pairs(lo, hi, 10 ** 6, keep=lambda p: p[:, 1] - p[:, 0] > 5)
+        assert sorted(map(tuple, keep.tolist())) == sorted(p for p in brute if p[1] - p[0] > 5)
+        allp = np.column_stack([I, J])
+        assert np.array_equal(boxes_meet(a, b, r, allp, chunk=1000), meet)
+        centers, radii = 0.5 * (a + b), 0.5 * np.linalg.norm(b - a, axis=1) + r
+        # The balls contain the regions: every pair of overlapping regions is a candidate.
+        over = regions_overlap(a, b, r, allp)
+        exact = {(int(x), int(y)) for x, y in allp[over]}
+        assert len(exact) > 30
+        cand = {tuple(p) for p in candidate_pairs(centers, radii).tolist()}
+        assert exact <= cand
+        active = np.array([3, 50, 299])
+        of = {tuple(p) for p in candidate_pairs_of(centers, radii, active).tolist()}
+        assert {p for p in exact if p[0] in active or p[1] in active} <= of
+        assert all(p[0] < p[1] for p in of)
+
+
+def test_single_precision_boxes_contain_the_double_ones():
+    from toolpath.certify import _outward32
+    x = np.random.default_rng(2).normal(size=1000) * 10.0 ** np.random.default_rng(3).integers(-30, 30, 1000)
+    lo, hi = _outward32(x, -np.inf), _outward32(x, np.inf)
+    assert lo.dtype == np.float32 and np.all(lo.astype(float) <= x) and np.all(hi.astype(float) >= x)
+    assert np.all(hi.astype(float) - lo.astype(float) <= 4 * np.spacing(np.abs(x).astype(np.float32)))
+
+
+def test_changed_segments_after_refinement_include_every_neighbour():
+    from toolpath.certify import _changed_after
+    todo = np.array([2, 5, 9])                  # edges halved; new numbering: each earlier halving adds 1
+    got = _changed_after(todo, 13 + 3, closed=False)
+    # Edge e becomes e' = e + (halvings before) and e' + 1; its neighbours e' − 1 and e' + 2 change too.
+    want = sorted({x for e, k in zip(todo, range(3)) for x in range(e + k - 1, e + k + 3)})
+    assert got.tolist() == want
+    assert _changed_after(np.array([0, 12]), 15, closed=True).tolist() == [0, 1, 2, 12, 13, 14]
+    assert _changed_after(np.array([0]), 5, closed=False).tolist() == [0, 1, 2]
+
+
+def test_local_rule_exactly_at_theorem_2s_boundary():
+    from toolpath import bounds
+    from toolpath.certify import local_violations
+    from toolpath.curve import Curve
+    # A Bézier form given directly: B1 on B0 (allowed, Theorem 3's case), B1 behind B0 (a violation),
+    # B2 on B3 (allowed), B2 beyond B3, B1 at B3 (violations).
+    B = np.array([[[0, 0], [0, 0], [2, 1], [3, 0]],
+                  [[0, 0], [-0.1, 1], [2, 1], [3, 0]],
+                  [[0, 0], [1, 1], [3, 0], [3, 0]],
+                  [[0, 0], [1, 1], [3.1, 1], [3, 0]],
+                  [[0, 0], [3, 1], [2, 1], [3, 0]],
+                  [[0, 0], [1, 1], [0, 1], [3, 0]],
+                  [[0, 0], [1, -1], [2, 1], [3, 0]]], dtype=float)
+    f = bounds.frame(B)
+    assert local_violations(Curve(np.zeros((2, 2)) + [[0, 0], [1, 0]]), f).tolist() == [1, 3, 4, 5]
