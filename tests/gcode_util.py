@@ -6,9 +6,11 @@ own evaluation, independently of the writer's planning code.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +22,30 @@ STRICT_INI = "[RS274NGC]\nCENTER_ARC_RADIUS_TOLERANCE_MM = 0.001\nCENTER_ARC_RAD
 _CALL = re.compile(r"^\s*\d+\s+N\S*\s+([A-Z_]+)\((.*)\)\s*$")
 
 
+class RS274Missing(UserWarning):
+    """rs274 is not installed: the G-code interpreter checks did not run."""
+
+
+_MISSING = ("LinuxCNC's rs274 is not installed: the G-code interpreter checks did NOT run "
+            "(bash tools/install-test-deps.sh installs it)")
+
+
+def rs274_present() -> bool:
+    """Whether rs274 is on PATH. Missing, it is said loudly (a warning in pytest's summary), and where the
+    environment variable CI is set (a CI run must check the G-code) the test fails."""
+    if shutil.which("rs274") is not None:
+        return True
+    if os.environ.get("CI"):
+        pytest.fail(_MISSING + "; CI is set, so this is a failure")
+    warnings.warn(_MISSING, RS274Missing, stacklevel=2)
+    return False
+
+
 def need_rs274() -> str:
-    exe = shutil.which("rs274")
-    if exe is None:
-        pytest.skip("LinuxCNC's rs274 is not installed (bash tools/install-test-deps.sh installs it)")
-    return exe
+    """rs274's path, or skip the test (loudly; a failure where CI is set: :func:`rs274_present`)."""
+    if not rs274_present():
+        pytest.skip(_MISSING)
+    return shutil.which("rs274")
 
 
 def rs274(program: Path, tmp_path: Path) -> list[tuple[str, list[str]]]:

@@ -215,9 +215,53 @@ def test_tolerance_never_exceeded_and_near_optimal(name, closed, rel):
     V, optimum = sample_tolerance(c, E)
     assert dense_distance(c, V, 2000) <= E
     chords = len(V) - 1
-    assert chords <= 1.1 * optimum + 3                # near ∫√(κ/8E) ds (a few extra at coarse E)
+    # Near ∫√(κ/8E) ds, computed here independently (quad of √κ |C'| per Bézier segment), not the
+    # package's own estimate (which must agree with it too).
+    independent = sqrt_curvature_integral(c.bezier) / math.sqrt(8 * E)
+    assert abs(optimum - independent) <= 1e-3 * independent
+    assert chords <= 1.1 * independent + 3            # a few extra at coarse E
     if rel <= 1e-3:
-        assert chords <= 1.1 * optimum
+        assert chords <= 1.1 * independent
+
+
+def sqrt_curvature_integral(B) -> float:
+    """∫√κ ds over cubic Bézier segments B (m, 4, d), κ = |C' × C''| / |C'|³ (Lagrange's identity), by
+    adaptive quadrature on each segment."""
+    def integrand(t, b):
+        d0, d1, d2 = 3 * (b[1] - b[0]), 3 * (b[2] - b[1]), 3 * (b[3] - b[2])
+        v = (1 - t) ** 2 * d0 + 2 * t * (1 - t) * d1 + t * t * d2
+        a = 2 * ((1 - t) * (d1 - d0) + t * (d2 - d1))
+        vv = float(v @ v)
+        cross = math.sqrt(max(vv * float(a @ a) - float(v @ a) ** 2, 0.0))
+        return math.sqrt(cross) / vv ** 0.25 if vv > 0 else 0.0          # √κ · |C'|
+    return sum(quad(integrand, 0, 1, args=(b,), limit=200, epsabs=1e-13, epsrel=1e-10)[0] for b in B)
+
+
+def test_gauss_legendre_table_against_mpmath():
+    """The 41-point Gauss–Legendre nodes and weights of the length panels, recomputed at 40 digits
+    (Newton on P₄₁ from Tricomi's initial guesses; w = 2 / ((1 − x²) P₄₁'(x)²)) and rounded to double:
+    the table holds exactly those numbers."""
+    mp = pytest.importorskip("mpmath")
+    from toolpath import arclength
+    mp.mp.dps = 40
+    n = 41
+    nodes, weights = [], []
+    for i in range(1, n + 1):
+        x = mp.cos(mp.pi * (i - mp.mpf(1) / 4) / (n + mp.mpf(1) / 2))
+        for _ in range(100):
+            dp = n * (x * mp.legendre(n, x) - mp.legendre(n - 1, x)) / (x * x - 1)
+            step = mp.legendre(n, x) / dp
+            x -= step
+            if abs(step) < mp.mpf(10) ** -38:
+                break
+        dp = n * (x * mp.legendre(n, x) - mp.legendre(n - 1, x)) / (x * x - 1)
+        nodes.append(x)
+        weights.append(2 / ((1 - x * x) * dp * dp))
+    assert abs(mp.fsum(weights) - 2) < mp.mpf(10) ** -35
+    half = sorted((float(x) if abs(x) > mp.mpf(10) ** -30 else 0.0, float(w))
+                  for x, w in zip(nodes, weights) if x > -mp.mpf(10) ** -30)
+    np.testing.assert_array_equal(arclength._GL_X, [x for x, _ in half])
+    np.testing.assert_array_equal(arclength._GL_W, [w for _, w in half])
 
 
 @settings(max_examples=25, deadline=None)

@@ -1,4 +1,5 @@
-"""The bad-input corpus: every file is refused with exit 2 or 3, names itself, leaves no trace."""
+"""The bad-input corpus: every file is refused with exit 3 (bad input, DESIGN.md), names itself, leaves no
+trace. Only the entries of ``USAGE_ERRORS`` (a file given with options that cannot go together) exit 2."""
 
 from __future__ import annotations
 
@@ -13,6 +14,9 @@ CORPUS = Path(__file__).parent / "bad_inputs"
 OPTIONS = {k: v for k, v in json.loads((CORPUS / "options.json").read_text()).items()
            if not k.startswith("_")}
 FILES = sorted(p.name for p in CORPUS.iterdir() if p.name != "options.json")
+#: Corpus entries that are usage errors (exit 2), not bad input: none at present. Add a name here only for
+#: a file whose refusal is really about the command line.
+USAGE_ERRORS: frozenset[str] = frozenset()
 
 
 def command_for(name: str, bad: Path) -> list[str]:
@@ -25,6 +29,7 @@ def command_for(name: str, bad: Path) -> list[str]:
 
 def test_corpus_is_large_enough():
     assert len(FILES) >= 40
+    assert USAGE_ERRORS <= set(FILES)
 
 
 @pytest.mark.parametrize("name", FILES)
@@ -33,7 +38,7 @@ def test_refused_cleanly(tmp_path, name):
     out = tmp_path / "out.csv"
     out.write_text("existing output\n")
     proc = run_cli(*command_for(name, bad), "-o", out)
-    assert proc.returncode in (2, 3), (proc.returncode, proc.stderr)
+    assert proc.returncode == (2 if name in USAGE_ERRORS else 3), (proc.returncode, proc.stderr)
     assert name in proc.stderr, proc.stderr
     assert proc.stdout == ""
     assert out.read_text() == "existing output\n"

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
+from collections import Counter
 import subprocess
 import tempfile
 from pathlib import Path
@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, event, given, settings, strategies as st
 
-from tests.gcode_util import STRICT_INI
+from tests.gcode_util import STRICT_INI, rs274_present
 from toolpath.cli import cli
 
 NON_FINITE = re.compile(r"\b(nan|inf|infinity)\b", re.I)
@@ -84,10 +84,28 @@ def rs274_accepts(program: Path, folder: Path) -> str | None:
     return None if proc.returncode == 0 and not noise else proc.stderr
 
 
+#: The share of fuzzed runs that must succeed (exit 0): a pipeline that refused nearly everything would
+#: otherwise pass. Measured 35% (53 of 150 examples; 54 exit 4, 28 exit 3, 15 exit 2); the floor leaves room
+#: for the draw.
+MIN_SUCCESS_SHARE = 0.2
+
+
 @pytest.mark.slow
-@settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck))
-@given(paths(), options)
-def test_fuzz_smooth(P, opt):
+def test_fuzz_smooth():
+    exits = Counter()
+
+    @settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(paths(), options)
+    def fuzz(P, opt):
+        exits[smooth_once(P, opt)] += 1
+
+    fuzz()
+    total = sum(exits.values())
+    assert total >= 100 and exits[0] >= MIN_SUCCESS_SHARE * total, dict(exits)
+
+
+def smooth_once(P, opt) -> int:
+    """One fuzzed `smooth` run, checked; returns its exit code."""
     size = float(np.ptp(P, axis=0).max()) or 1.0
     args = ["--alpha", opt["alpha"], "--corners", opt["corners"], "--overlaps", opt["overlaps"], "-q"]
     if opt["closed"]:
@@ -115,14 +133,15 @@ def test_fuzz_smooth(P, opt):
         if result.exit_code != 0:
             assert not out.exists()
             assert "toolpath: error:" in result.output
-            return
+            return result.exit_code
         text = out.read_text()
         assert not NON_FINITE.search(text), text[:500]
         if suffix == "json":
             json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in JSON output"))
-        if suffix == "nc" and shutil.which("rs274"):
+        if suffix == "nc" and rs274_present():
             code = re.sub(r"\(.*?\)|;.*", "", text)
             assert not re.search(r"\d[eE][-+]?\d", code), "exponent notation in G-code"
             event("G-code checked by rs274")
             refused = rs274_accepts(out, folder)
             assert refused is None, refused + "\n" + text[:2000]
+        return 0

@@ -37,21 +37,28 @@ def test_keyframes_exact_and_time_monotone(alpha):
     # T(s) is monotone on every segment (α ≥ ½, §7.1): check densely with the curve itself.
     u = np.linspace(0, c.n_segments, 200 * c.n_segments + 1)
     assert np.all(np.diff(c(u)[:, 0]) >= 0)
-    # The inverse: at query times τ, the curve point found has time τ and the value of the curve there.
+    # The inverse: at query times τ, the point returned is the curve's point X(s*) where T(s*) = τ. s* comes
+    # from an independent inverse (bisection on the de Casteljau time coordinate, all queries at once);
+    # T evaluated there must be τ, and the values returned must be X there.
     tau = np.sort(np.random.default_rng(0).uniform(t[0], t[-1], 500))
     got = positions(c, tau)
-    np.testing.assert_allclose(got[:, 0], tau, rtol=0, atol=0)
-    for (tt, *xv) in got[::25]:
-        i = min(np.searchsorted(t, tt, side="right") - 1, c.n_segments - 1)
-        # independent inverse: dense bisection on the Bézier time coordinate
-        lo, hi = 0.0, 1.0
-        B = c.bezier[i]
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            T = ((1 - mid) ** 3 * B[0] + 3 * mid * (1 - mid) ** 2 * B[1] + 3 * mid ** 2 * (1 - mid) * B[2]
-                 + mid ** 3 * B[3])
-            lo, hi = (mid, hi) if T[0] < tt else (lo, mid)
-        np.testing.assert_allclose(xv, T[1:], rtol=1e-9, atol=1e-9 * 100)
+    np.testing.assert_array_equal(got[:, 0], tau)              # the query column, as documented
+    seg = np.minimum(np.searchsorted(t, tau, side="right") - 1, c.n_segments - 1)
+    B = c.bezier[seg]                                          # (k, 4, 1 + d)
+
+    def bez(s):
+        s = s[:, None]
+        return ((1 - s) ** 3 * B[:, 0] + 3 * s * (1 - s) ** 2 * B[:, 1] + 3 * s ** 2 * (1 - s) * B[:, 2]
+                + s ** 3 * B[:, 3])
+
+    lo, hi = np.zeros(len(tau)), np.ones(len(tau))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        below = bez(mid)[:, 0] < tau
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    at = bez(0.5 * (lo + hi))
+    np.testing.assert_allclose(at[:, 0], tau, rtol=1e-13, atol=0)       # T(s*) = τ
+    np.testing.assert_allclose(got[:, 1:], at[:, 1:], rtol=0, atol=1e-9 * np.abs(x).max())
 
 
 def test_alpha_one_inverse_is_linear():
