@@ -491,7 +491,7 @@ class _Hulls:
     """Adjacent pairs for the exact hull test, collected window by window: a pair inside one window is
     tested there; the Bézier points of a pair split across windows are kept until both are seen."""
 
-    def __init__(self, d: int):
+    def __init__(self):
         self.failed = []
         self.pending = {}                                      # segment → Bézier points (4, d)
         self.later = []
@@ -597,8 +597,8 @@ def _patch(path: Path, layout: _Layout, alpha: float, geo: _Geometry, changed: n
 def _windows_pass(path: Path, layout: _Layout, alpha: float, geo: _Geometry, fresh):
     """The full pass's geometry, window by window, into ``geo``; the hull tests of the adjacent pairs
     that ``fresh`` keeps. Returns the failed joins and adjacent pairs."""
-    m, d = path.n_segments, path.dim
-    joins, inner = _Hulls(d), _Hulls(d)
+    m = path.n_segments
+    joins, inner = _Hulls(), _Hulls()
     J = layout.joins
     by_first, by_second = np.argsort(J[:, 0], kind="stable"), np.argsort(J[:, 1], kind="stable")
     first, second = J[by_first, 0], J[by_second, 1]

@@ -92,10 +92,6 @@ def certify_as_given(prep: Prepared, obstacles=None, clearance: float | None = N
     return _certify(prep, "report", "report")
 
 
-def polyline_length(points: np.ndarray) -> float:
-    return float(np.sqrt((np.diff(points, axis=0) ** 2).sum(axis=1)).sum())
-
-
 def sample_path(curves: list[Curve], count: int | None = None, step: float | None = None,
                 tolerance: float | None = None):
     """Sample the pieces by arc length (``step``/``count``) or chord tolerance (the default): a

@@ -126,9 +126,8 @@ def summary_text(report: dict) -> str:
     if report["local"]["count"] > len(report["local"]["violations"]):
         out.append(f"  ... and {report['local']['count'] - len(report['local']['violations'])} more local "
                    "violations")
-    for key in ("joins_not_certified",):
-        for a, b in report["corners"][key]:
-            out.append(f"  split corner: segments {a['segment']} and {b['segment']} not certified apart")
+    for a, b in report["corners"]["joins_not_certified"]:
+        out.append(f"  split corner: segments {a['segment']} and {b['segment']} not certified apart")
     for a, b in report["adjacent"]["not_certified"]:
         out.append(f"  adjacent: segments {a['segment']} and {b['segment']} not certified apart (hull test)")
     cl = report.get("clearance")

@@ -61,10 +61,7 @@ def dense_points(curve: Curve, eps: float) -> np.ndarray:
 
 def _sampler_points(curve: Curve, tol: float, sampler) -> np.ndarray:
     if sampler is None:
-        try:
-            from toolpath.arclength import sample_tolerance as sampler
-        except ImportError:      # the arc-length module is optional for the writer
-            sampler = dense_points
+        from toolpath.arclength import sample_tolerance as sampler
     try:
         pts = sampler(curve, tol)
     except ValueError as exc:
