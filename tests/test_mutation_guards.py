@@ -192,3 +192,16 @@ def test_local_rule_exactly_at_theorem_2s_boundary():
                   [[0, 0], [1, -1], [2, 1], [3, 0]]], dtype=float)
     f = bounds.frame(B)
     assert local_violations(Curve(np.zeros((2, 2)) + [[0, 0], [1, 0]]), f).tolist() == [1, 3, 4, 5]
+
+
+def test_frame_in_chunks_equals_frame_at_once():
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    from tests.conftest import random_walk
+    for dim in (2, 3):
+        c = Curve(random_walk(12, dim, 10.0, 8), alpha=0.75)
+        whole = bounds.frame(c)
+        for chunk in (1, 3, 5):
+            part = bounds.frame(c, chunk=chunk)
+            for x, y in zip(whole, part):
+                np.testing.assert_array_equal(x, y)

@@ -71,7 +71,10 @@ TARGETS = {
         tests=["tests/test_mutation_guards.py", "tests/test_oracles.py::test_segment_distance_known_values",
                "tests/test_oracles.py::test_segment_distances_equal_an_exact_case_analysis",
                "tests/test_oracles.py::test_every_region_contains_the_dense_curve_of_its_segment",
-               "tests/test_oracles.py::test_segment_distances_against_dense_sampling_and_in_both_orders"],
+               "tests/test_oracles.py::test_segment_distances_against_dense_sampling_and_in_both_orders",
+               "tests/test_bounds.py::test_constants_of_section_4",
+               "tests/test_bounds.py::test_eq8_bounds_the_end_cap",
+               "tests/test_bounds.py::test_deviation_bound_is_sound_and_close"],
         env={}),
     "obstacles.py": dict(
         functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq", "Obstacles.candidates",
@@ -225,8 +228,18 @@ def _find(tree: ast.Module, qualname: str):
     return node
 
 
+_SOURCES: dict = {}
+
+
+def _source(file: str) -> str:
+    """The file as it was when first read: a run mutates one snapshot, whatever happens to the tree."""
+    if file not in _SOURCES:
+        _SOURCES[file] = (ROOT / "toolpath" / file).read_text()
+    return _SOURCES[file]
+
+
 def mutants_of(file: str, functions) -> list[Mutant]:
-    src = (ROOT / "toolpath" / file).read_text()
+    src = _source(file)
     tree = ast.parse(src)
     out = []
     for q in functions:
@@ -243,7 +256,7 @@ def mutants_of(file: str, functions) -> list[Mutant]:
 def mutated_source(m: Mutant) -> str:
     """The file's source with mutant ``m`` applied: only the function's lines are replaced (by the
     unparsed, mutated function, indented as it was); the rest of the file stays byte for byte."""
-    src = (ROOT / "toolpath" / m.file).read_text()
+    src = _source(m.file)
     tree = ast.parse(src)
     func = _find(tree, m.function)
     sites = _Sites(func).sites
@@ -402,7 +415,7 @@ def main(argv=None) -> int:
         def run(m: Mutant):
             copy, workers = free.pop()
             target = copy / "toolpath" / m.file
-            original = target.read_text()
+            original = _source(m.file)
             try:
                 target.write_text(mutated_source(m))
                 if m.file not in workers:
