@@ -205,3 +205,80 @@ def test_frame_in_chunks_equals_frame_at_once():
             part = bounds.frame(c, chunk=chunk)
             for x, y in zip(whole, part):
                 np.testing.assert_array_equal(x, y)
+
+
+def _independent_extents(B):
+    """Lateral half-width and axial overshoots of the module docstring, from the Bézier points directly:
+    ¾ of the interior points' distances to the line B₀B₃ and of their axial overshoots."""
+    E = B[:, 3] - B[:, 0]
+    L = np.linalg.norm(E, axis=1)
+    u = E / L[:, None]
+    x = np.einsum("mkd,md->mk", B[:, 1:3] - B[:, None, 0], u)
+    y = np.linalg.norm(B[:, 1:3] - B[:, None, 0] - x[..., None] * u[:, None], axis=2)
+    return L, 0.75 * y.max(axis=1), 0.75 * np.maximum(0, -x.min(axis=1)), 0.75 * np.maximum(0, x.max(axis=1) - L)
+
+
+@pytest.mark.parametrize("alpha", [0.5, 2 / 3, 0.75, 1.0])
+def test_segment_extents_tight_and_loose_against_their_formulas(alpha):
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    from tests.conftest import random_walk
+    for dim in (2, 3):
+        c = Curve(random_walk(30, dim, 40.0, 12), alpha=alpha)
+        L, lat, before, after = _independent_extents(c.bezier)
+        ext = bounds.segment_extents(c)
+        tol = 1e-12 * L
+        assert np.all(np.abs(ext.lateral - lat - 1e-9 * L) <= tol)
+        assert np.all(np.abs(ext.before - np.where(before > 0, before + 1e-9 * L, 0)) <= tol)
+        assert np.all(np.abs(ext.after - np.where(after > 0, after + 1e-9 * L, 0)) <= tol)
+        if alpha > 0.5:
+            assert (before > 0).any() and (after > 0).any()
+        # Loose: Eq. 6 and Eq. 8's suprema times the edge (¼ at α = ½ and 1, ⅛ at α = ⅔; caps 0 at ½,
+        # ⅓ at 1), ¾ of the cap.
+        c6 = {0.5: 0.25, 2 / 3: 0.125, 1.0: 0.25}.get(alpha, bounds.loose_line_constant(alpha))
+        c8 = {0.5: 0.0, 1.0: 1 / 3}.get(alpha, bounds.cap_constant(alpha))
+        loose = bounds.segment_extents(c, tight=False)
+        np.testing.assert_allclose(loose.lateral, (c6 + 1e-9) * L, rtol=1e-11)
+        np.testing.assert_allclose(loose.before, (0.75 * c8 + 1e-9) * L, rtol=1e-11)
+        np.testing.assert_allclose(loose.after, (0.75 * c8 + 1e-9) * L, rtol=1e-11)
+        assert np.all(ext.lateral <= loose.lateral) and np.all(ext.before <= loose.before + 1e-12)
+        # The deviation bound: the smaller of √(lateral² + overshoot²) and the control-hull bound.
+        h = bounds.deviation_bounds(c)
+        cyl = np.sqrt(ext.lateral ** 2 + np.maximum(ext.before, ext.after) ** 2)
+        hull = np.maximum(*(_point_segment_np(c.bezier[:, k], c.bezier[:, 0], c.bezier[:, 3]) for k in (1, 2)))
+        np.testing.assert_allclose(h, np.minimum(cyl, hull * (1 + 1e-9) + 1e-9 * L), rtol=1e-9)
+        assert (cyl < hull).any()
+        np.testing.assert_allclose(bounds.deviation_bounds(c, tight=False),
+                                   np.sqrt(loose.lateral ** 2 + loose.before ** 2), rtol=1e-12)
+
+
+def _point_segment_np(p, a, b):
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.einsum("ij,ij->i", d, d), 0, 1)
+    return np.linalg.norm(p - a - t[:, None] * d, axis=1)
+
+
+def test_bounding_regions_are_the_edges_moved_out_by_the_caps():
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    from tests.conftest import random_walk
+    c = Curve(random_walk(20, 3, 40.0, 2), alpha=1.0)
+    ext = bounds.segment_extents(c)
+    reg = bounds.bounding_regions(c)
+    u = c.edges / np.linalg.norm(c.edges, axis=1)[:, None]
+    np.testing.assert_allclose(reg.a, c.points[:-1] - ext.before[:, None] * u, atol=1e-12)
+    np.testing.assert_allclose(reg.b, c.points[1:] + ext.after[:, None] * u, atol=1e-12)
+    np.testing.assert_array_equal(reg.radius, ext.lateral)
+
+
+def test_deviation_bound_takes_the_hull_where_it_is_smaller():
+    from toolpath import bounds
+    # B₁ far to the side (y = 1), B₂ far beyond B₃ (overshoot 1): the cylinder form gives ¾·√2 ≈ 1.06,
+    # the control hull 1 (both points at distance 1 from the edge).
+    B = np.array([[[0.0, 0.0], [1.0, 1.0], [5.0, 0.0], [4.0, 0.0]]])
+    f = bounds.frame(B)
+    h = bounds.deviation_bounds(None, True, f)
+    assert abs(h[0] - 1.0) <= 1e-8
+    np.testing.assert_allclose(bounds.hull_bounds(B), [1.0], rtol=1e-8)
+    ext = bounds.segment_extents(None, True, f)
+    np.testing.assert_allclose([ext.lateral[0], ext.before[0], ext.after[0]], [0.75, 0.0, 0.75], rtol=1e-8)
