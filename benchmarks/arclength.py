@@ -254,7 +254,8 @@ def end_to_end(baseline=None, repeat=3):
     base, base_np = min(runs[("trivial", "")]), min(runs[("trivial numpy", "")])
     print(f"\nend to end, 100k waypoints -> {rows} points (best of {repeat}, alternating; smooth with the "
           f"rules ignored samples on a second thread while it certifies):\n")
-    print("| pipeline | s | ratio to trivial (toolpath's reader and writer) | ratio to trivial (numpy loadtxt/savetxt) |")
+    print("| pipeline | s | ratio to trivial (toolpath's reader and writer) "
+          "| ratio to trivial (numpy loadtxt/savetxt) |")
     print("|---|---|---|---|")
     print(f"| trivial: read, evaluate at uniform parameters, write | {base:.2f} | 1 | {base / base_np:.2f} |")
     print(f"| trivial with numpy's reader and writer | {base_np:.2f} | {base_np / base:.2f} | 1 |")

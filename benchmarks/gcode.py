@@ -72,7 +72,8 @@ def throughput(k: int, repeat: int = 3) -> None:
         t_plain = min(t_plain, time.perf_counter() - t0)
     assert ours == plain, "the two writers disagree"
     n = ours.count("\n")
-    print(f"| writer (same run, same text, best of {repeat}) | lines | toolpath lines/s | f-string lines/s | speed-up |")
+    print(f"| writer (same run, same text, best of {repeat}) | lines | toolpath lines/s | f-string lines/s "
+          "| speed-up |")
     print("| --- | --- | --- | --- | --- |")
     print(f"| G1, 3D, 4 decimals | {n:,} | {n / t_ours:,.0f} | {n / t_plain:,.0f} | "
           f"{t_plain / t_ours:.1f}x |")

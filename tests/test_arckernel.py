@@ -122,7 +122,8 @@ def test_fine_steps_through_turning_points(monkeypatch):
             cum = np.concatenate([[0.0], np.cumsum(ref)])
             k = np.arange(len(p1) - 1)
             seg = np.searchsorted(cum, k * step, side="right") - 1
-            near_end = k[(cum[np.minimum(seg + 1, c.n_segments)] - k * step) < 0.02 * ref[np.minimum(seg, c.n_segments - 1)]]
+            gap = cum[np.minimum(seg + 1, c.n_segments)] - k * step
+            near_end = k[gap < 0.02 * ref[np.minimum(seg, c.n_segments - 1)]]
             for j in near_end[::max(1, len(near_end) // 25)]:
                 assert np.linalg.norm(p1[j] - ref_point_at(c, cum, j * step)) <= 1e-9 * step, (seed, j)
 

@@ -134,16 +134,16 @@ def test_candidate_phases_find_every_meeting_pair():
         lo, hi = region_boxes(a, b, r)
         np.testing.assert_array_equal(lo, np.minimum(a, b) - r[:, None])
         np.testing.assert_array_equal(hi, np.maximum(a, b) + r[:, None])
-        I, J = np.triu_indices(n, 1)
-        meet = np.all((lo[I] <= hi[J]) & (lo[J] <= hi[I]), axis=1)
-        brute = {(int(x), int(y)) for x, y in zip(I[meet], J[meet])}
-        assert 50 < len(brute) < len(I) // 4
+        ii, jj = np.triu_indices(n, 1)
+        meet = np.all((lo[ii] <= hi[jj]) & (lo[jj] <= hi[ii]), axis=1)
+        brute = {(int(x), int(y)) for x, y in zip(ii[meet], jj[meet])}
+        assert 50 < len(brute) < len(ii) // 4
         sw = sweep_pairs(lo, hi, 10 ** 6, block=64)
         assert sorted(map(tuple, sw.tolist())) == sorted(brute)
         assert sweep_pairs(lo, hi, len(brute) // 4) is None               # too dense: handed on
         keep = sweep_pairs(lo, hi, 10 ** 6, keep=lambda p: p[:, 1] - p[:, 0] > 5)
         assert sorted(map(tuple, keep.tolist())) == sorted(p for p in brute if p[1] - p[0] > 5)
-        allp = np.column_stack([I, J])
+        allp = np.column_stack([ii, jj])
         assert np.array_equal(boxes_meet(a, b, r, allp, chunk=1000), meet)
         centers, radii = 0.5 * (a + b), 0.5 * np.linalg.norm(b - a, axis=1) + r
         # The balls contain the regions: every pair of overlapping regions is a candidate.

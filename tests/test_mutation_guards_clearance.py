@@ -47,7 +47,9 @@ def _segment_triangle(p0, p1, T):
     d = np.stack([_point_triangle(p0 + x * (p1 - p0), T) for x in s], axis=1)
     k = d.argmin(axis=1)
     lo, hi = s[np.maximum(k - 1, 0)], s[np.minimum(k + 1, 64)]
-    f = lambda x: _point_triangle(p0 + x[:, None] * (p1 - p0), T)
+    def f(x):
+        return _point_triangle(p0 + x[:, None] * (p1 - p0), T)
+
     for _ in range(80):
         m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
         left = f(m1) <= f(m2)

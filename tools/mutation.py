@@ -193,7 +193,8 @@ class _Sites:
             elif isinstance(v, str) and v in SWAP_STRING:
                 self._add(node, f"`{v!r}` -> `{SWAP_STRING[v]!r}`",
                           lambda n=node: setattr(n, "value", SWAP_STRING[n.value]))
-        elif isinstance(node, ast.Attribute) and node.attr in SWAP_NAME and isinstance(self._parents.get(node), ast.Call):
+        elif isinstance(node, ast.Attribute) and node.attr in SWAP_NAME and \
+                isinstance(self._parents.get(node), ast.Call):
             self._add(node, f"`{_text(node)}` -> `.{SWAP_NAME[node.attr]}`",
                       lambda n=node: setattr(n, "attr", SWAP_NAME[n.attr]))
         elif isinstance(node, ast.Name) and node.id in ("max", "min", "any", "all") and \
@@ -304,7 +305,7 @@ class _Worker:
         "for line in sys.stdin:\n"
         "    tests = line.split()\n"
         "    for name in [m for m in sys.modules if m == 'toolpath' or m.startswith(('toolpath.', 'tests'))]:\n"
-        "        if not getattr(sys.modules[name], '__file__', '') or not str(sys.modules[name].__file__).endswith('.so'):\n"
+        "        if not str(getattr(sys.modules[name], '__file__', '') or '').endswith('.so'):\n"
         "            del sys.modules[name]\n"
         "    buf = io.StringIO()\n"
         "    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):\n"
