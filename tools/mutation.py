@@ -432,8 +432,12 @@ def main(argv=None) -> int:
                 free.append((copy, workers))
 
         with ThreadPoolExecutor(max_workers=len(copies)) as pool:
-            for m, status, dt in pool.map(run, todo):
+            for k, (m, status, dt) in enumerate(pool.map(run, todo), 1):
                 results[m.ident] = status
+                if k % 25 == 0 or k == len(todo):
+                    alive = sum(1 for i, x in results.items() if x == "passed" and i not in equivalent)
+                    print(f"... {k}/{len(todo)} mutants run, {alive} surviving, "
+                          f"{time.monotonic() - t_start:.0f} s", file=sys.stderr, flush=True)
                 if status == "passed" and m.ident not in equivalent:
                     print(f"SURVIVED {m.ident}  {m.file}:{m.line}  {m.what}", flush=True)
                 elif args.verbose:
