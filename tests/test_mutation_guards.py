@@ -282,3 +282,38 @@ def test_deviation_bound_takes_the_hull_where_it_is_smaller():
     np.testing.assert_allclose(bounds.hull_bounds(B), [1.0], rtol=1e-8)
     ext = bounds.segment_extents(None, True, f)
     np.testing.assert_allclose([ext.lateral[0], ext.before[0], ext.after[0]], [0.75, 0.0, 0.75], rtol=1e-8)
+
+
+def test_corner_violations_in_chunks_equal_all_at_once():
+    from tests.conftest import random_walk
+    from toolpath.certify import corner_violations, vertex_angles
+    P = random_walk(60, 2, 3.0, 4)
+    for closed in (False, True):
+        at, ang = corner_violations(P, closed)
+        assert 5 < len(at) < 50
+        v, a = vertex_angles(P, closed)
+        assert v.tolist() == (list(range(60)) if closed else list(range(1, 59)))
+        assert at.tolist() == v[a <= np.pi / 3].tolist()       # the prefilter drops no violation
+        for chunk in (1, 4, 7):
+            at2, ang2 = corner_violations(P, closed, chunk=chunk)
+            assert at2.tolist() == at.tolist() and np.array_equal(ang2, ang)
+    assert vertex_angles(P[:2], False)[0].tolist() == []
+
+
+def test_layout_of_adjacent_pairs_and_joins():
+    from toolpath.certify import _Layout
+    P = np.column_stack([np.arange(11.0), np.sin(np.arange(11.0))])
+    lay = _Layout(Path(P, 0.75, False, breaks=np.array([3, 7])), False)
+    assert lay.joins.tolist() == [[2, 3], [6, 7]]
+    assert lay.inner(0, 10).tolist() == [[g, g + 1] for g in range(9) if g + 1 not in (3, 7)]
+    assert lay.inner(4, 8).tolist() == [[4, 5], [5, 6], [7, 8]]
+    pairs = np.array([[0, 1], [0, 2], [0, 9], [3, 4], [2, 5]])
+    assert lay.non_adjacent(pairs).tolist() == [False, True, True, False, True]
+    closed = _Layout(Path(P, 0.75, True), False)
+    assert closed.m == 11 and closed.joins.tolist() == []
+    assert closed.inner(8, 11).tolist() == [[8, 9], [9, 10], [10, 0]]
+    assert closed.inner(0, 5).tolist() == [[g, g + 1] for g in range(5)]
+    assert closed.non_adjacent(np.array([[0, 10], [0, 9], [1, 10]])).tolist() == [False, True, True]
+    split = _Layout(Path(P, 0.5, False, breaks=np.array([5])), True)    # a closed path opened at a corner
+    assert split.joins.tolist() == [[4, 5], [9, 0]]
+    assert split.non_adjacent(np.array([[0, 9], [0, 8]])).tolist() == [False, True]
