@@ -317,3 +317,16 @@ def test_layout_of_adjacent_pairs_and_joins():
     split = _Layout(Path(P, 0.5, False, breaks=np.array([5])), True)    # a closed path opened at a corner
     assert split.joins.tolist() == [[4, 5], [9, 0]]
     assert split.non_adjacent(np.array([[0, 9], [0, 8]])).tolist() == [False, True]
+
+
+def test_hull_bound_is_inflated_exactly_as_documented():
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    from tests.conftest import random_walk
+    # Rounding safety: max(dist(B₁, edge), dist(B₂, edge)) · (1 + SAFETY) + SAFETY · L, nothing more or less.
+    c = Curve(random_walk(25, 3, 30.0, 6), alpha=1.0)
+    B = c.bezier
+    L = np.linalg.norm(B[:, 3] - B[:, 0], axis=1)
+    d = np.maximum(_point_segment_np(B[:, 1], B[:, 0], B[:, 3]), _point_segment_np(B[:, 2], B[:, 0], B[:, 3]))
+    np.testing.assert_allclose(bounds.hull_bounds(c), d * (1 + 1e-9) + 1e-9 * L, rtol=1e-13)
+    np.testing.assert_allclose(bounds.hull_bounds(B), d * (1 + 1e-9) + 1e-9 * L, rtol=1e-13)
