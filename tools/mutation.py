@@ -367,6 +367,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--file", action="append", choices=sorted(TARGETS), help="only this file (repeatable)")
     ap.add_argument("--function", action="append", help="only this function (name or Class.name; repeatable)")
+    ap.add_argument("--id", action="append", help="only the mutant with this id (repeatable)")
     ap.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     ap.add_argument("--jobs", type=int, default=1, help="mutants run at once (default 1)")
     ap.add_argument("--timeout", type=float, default=None,
@@ -380,6 +381,9 @@ def main(argv=None) -> int:
         funcs = [q for q in TARGETS[f]["functions"] if not args.function or q in args.function
                  or q.split(".")[-1] in args.function]
         todo += mutants_of(f, funcs)
+    if args.id:
+        todo = [m for m in todo if m.ident in args.id]
+        files = sorted({m.file for m in todo}, key=list(TARGETS).index)
     if args.list:
         for m in todo:
             mark = "  (equivalent)" if m.ident in equivalent else ""
