@@ -330,3 +330,33 @@ def test_hull_bound_is_inflated_exactly_as_documented():
     d = np.maximum(_point_segment_np(B[:, 1], B[:, 0], B[:, 3]), _point_segment_np(B[:, 2], B[:, 0], B[:, 3]))
     np.testing.assert_allclose(bounds.hull_bounds(c), d * (1 + 1e-9) + 1e-9 * L, rtol=1e-13)
     np.testing.assert_allclose(bounds.hull_bounds(B), d * (1 + 1e-9) + 1e-9 * L, rtol=1e-13)
+
+
+@pytest.mark.parametrize("alpha", [0.55, 0.6, 2 / 3, 0.75, 0.9])
+def test_section_4_constants_against_an_independent_supremum(alpha):
+    """sup over r of Eq. 6 (r^{1−α} / (4 (1 + r^α))) and of Eq. 8 (√(r² − r^{4α}) / (3 r^α (1 + r^α))),
+    found by bounded minimisation over log r: the package's constants are at least these (sound) and at
+    most a hair above."""
+    from scipy.optimize import minimize_scalar
+    from toolpath import bounds
+
+    def sup(f):
+        grid = np.linspace(-30, 30, 6001)
+        k = int(np.argmax(f(np.exp(grid))))
+        res = minimize_scalar(lambda x: -f(np.exp(x)), bounds=(grid[max(k - 1, 0)], grid[min(k + 1, 6000)]),
+                              method="bounded", options={"xatol": 1e-12})
+        return max(-res.fun, float(f(np.exp(grid)).max()))
+
+    eq6 = sup(lambda r: r ** (1 - alpha) / (4 * (1 + r ** alpha)))
+    eq8 = sup(lambda r: np.sqrt(np.maximum(0.0, r * r - r ** (4 * alpha))) / (3 * r ** alpha * (1 + r ** alpha)))
+    c6, c8 = bounds.loose_line_constant(alpha), bounds.cap_constant(alpha)
+    assert eq6 <= c6 <= eq6 * (1 + 1e-9)
+    assert eq8 <= c8 <= eq8 * (1 + 1e-5)
+    assert eq8 > 0.01
+
+
+def test_section_4_constants_at_the_special_alphas_exactly():
+    from toolpath import bounds
+    assert bounds.cap_constant(0.5) == 0.0 and bounds.cap_constant(1.0) == 1 / 3
+    assert bounds.loose_line_constant(0.5) == 0.25 and bounds.loose_line_constant(1.0) == 0.25
+    assert bounds.loose_line_constant(0.49) == bounds.cap_constant(0.49) == float("inf")
