@@ -360,3 +360,14 @@ def test_section_4_constants_at_the_special_alphas_exactly():
     assert bounds.cap_constant(0.5) == 0.0 and bounds.cap_constant(1.0) == 1 / 3
     assert bounds.loose_line_constant(0.5) == 0.25 and bounds.loose_line_constant(1.0) == 0.25
     assert bounds.loose_line_constant(0.49) == bounds.cap_constant(0.49) == float("inf")
+
+
+@pytest.mark.parametrize("scale", [1e-7, 1e6])
+def test_segment_distances_at_any_scale_and_from_lists(scale):
+    from tests.test_oracles import _random_segment_pairs, _segment_distance_oracle
+    from toolpath import bounds
+    a0, a1, b0, b1 = (x * scale for x in _random_segment_pairs(800, 3, 31))
+    np.testing.assert_allclose(bounds.segment_distances(a0, a1, b0, b1), _segment_distance_oracle(a0, a1, b0, b1),
+                               rtol=0, atol=1e-9 * scale)
+    got = bounds.segment_distances(a0[:5].tolist(), a1[:5].tolist(), b0[:5].tolist(), b1[:5].tolist())
+    np.testing.assert_allclose(got, _segment_distance_oracle(a0[:5], a1[:5], b0[:5], b1[:5]), atol=1e-9 * scale)
