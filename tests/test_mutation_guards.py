@@ -371,3 +371,13 @@ def test_segment_distances_at_any_scale_and_from_lists(scale):
                                rtol=0, atol=1e-9 * scale)
     got = bounds.segment_distances(a0[:5].tolist(), a1[:5].tolist(), b0[:5].tolist(), b1[:5].tolist())
     np.testing.assert_allclose(got, _segment_distance_oracle(a0[:5], a1[:5], b0[:5], b1[:5]), atol=1e-9 * scale)
+
+
+def test_nearly_parallel_crossing_segments_are_as_close_as_they_are():
+    # 3D segments at an angle of 8e-8 rad whose projections cross: the distance is the offset h = 1e-9,
+    # not the ~4e-8 between their first end points (what a parallel fallback gives).
+    from toolpath import bounds
+    k, h = 0.8e-7, 1e-9
+    d = bounds.segment_distances(np.array([[0, 0, 0.0]]), np.array([[1, 0, 0.0]]),
+                                 np.array([[0, -k / 2, h]]), np.array([[1, k / 2, h]]))
+    assert d[0] <= h + 1e-10          # rounding of s (~3e-11 here) stays far below SAFETY = 1e-9 of the length

@@ -39,7 +39,7 @@ def _segment_distance_oracle(a0, a1, b0, b1):
     uu, vv, uv = (u * u).sum(1), (v * v).sum(1), (u * v).sum(1)
     uw, vw = (u * w).sum(1), (v * w).sum(1)
     det = uu * vv - uv * uv
-    ok = det > 1e-9 * np.maximum(uu * vv, 1e-300)
+    ok = det > 0                 # any candidate in the square is a real distance: only the minimum matters
     safe = np.where(ok, det, 1.0)
     s = (uv * vw - vv * uw) / safe
     t = (uu * vw - uv * uw) / safe

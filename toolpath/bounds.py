@@ -267,7 +267,10 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
     tinyE = E <= 1e-300
     with np.errstate(divide="ignore", invalid="ignore"):
         denom = A * E - Bd * Bd
-        s = np.where(denom > 1e-14 * A * E, np.clip((Bd * F - C * E) / denom, 0, 1), 0.0)
+        # Any denom > 0 is solved: a relative threshold (1e-14·A·E) sent nearly parallel segments that
+        # cross to s = 0, overestimating their distance (by ~4e-8 of the length at an angle of 1e-7:
+        # unsound). Near-parallel rounding only moves s along the segments; t and s are re-clamped.
+        s = np.where(denom > 0, np.clip((Bd * F - C * E) / denom, 0, 1), 0.0)
         t = np.where(tinyE, 0.0, (Bd * s + F) / E)
         s = np.where(t < 0, np.clip(-C / A, 0, 1), np.where(t > 1, np.clip((Bd - C) / A, 0, 1), s))
         t = np.clip(t, 0, 1)
