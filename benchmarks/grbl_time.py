@@ -4,7 +4,8 @@
 
 Builds the simulator with ../shared/controllers/build_grbl_sim.sh (or $GRBL_SIM_DIR), writes toolpath's own
 grbl programs (G1 lines at tolerance 0.01 and 0.002 mm, --arcs) for the shipped contour, helix and a 3D
-OMPL path, and for curls, a wiggly contour and a zigzag with exact-stop corners (G4 P0), runs each on factory settings and on a fast machine ($110-112 = 5000 mm/min, $120-122 =
+OMPL path, and for curls, a wiggly contour and a zigzag with exact-stop corners (G4 P0), runs each on factory
+settings and on a fast machine ($110-112 = 5000 mm/min, $120-122 =
 500 mm/s^2), and prints predicted against simulated time. The simulated time is from the first step to the
 last (step log every 5 ms). Needs the simulator; the tests do not.
 """

@@ -202,7 +202,7 @@ def test_bad_row_deep_in_a_big_file_is_named(tmp_path, bad, needle):
     src.write_bytes(b"\n".join(rows) + b"\n")
     proc, _ = read_in_subprocess(str(src), tmp_path)
     assert proc.returncode == 3, proc.stderr
-    assert f"deep.csv:100001:" in proc.stderr and needle in proc.stderr, proc.stderr
+    assert "deep.csv:100001:" in proc.stderr and needle in proc.stderr, proc.stderr
     for numpy_words in ("float64", "usecols", "at row", "could not convert"):
         assert numpy_words not in proc.stderr, proc.stderr
 
@@ -293,7 +293,8 @@ def rs274_verdict(text: str, tmp_path: Path) -> tuple[bool, str]:
 
 
 def rs274_path(calls, step: float = 0.01) -> np.ndarray:
-    """Dense feed path from rs274's canonical calls, and the largest arc radius. ARC_FEED(e1, e2, c1, c2, rotation, e3, ...):
+    """Dense feed path from rs274's canonical calls, and the largest arc radius.
+    ARC_FEED(e1, e2, c1, c2, rotation, e3, ...):
     |rotation| turns counting the first (a full circle when start = end), radius and Z linear."""
     pos, out, rmax = None, [], 0.0
     for name, a in calls:

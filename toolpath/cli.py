@@ -486,4 +486,6 @@ def _single_threaded_blas() -> None:
 
 if __name__ == "__main__":
     main()
-from toolpath.motion.cli_time import time_command as _time_command; cli.add_command(_time_command)  # noqa: E402
+from toolpath.motion.cli_time import time_command as _time_command  # noqa: E402
+
+cli.add_command(_time_command)

@@ -518,7 +518,7 @@ def certify_with_clearance(prep, obstacles: Obstacles, clearance: float, corners
     """
     from toolpath import bounds
     from toolpath.certify import certify
-    from toolpath.errors import NotCertifiedError, UsageError
+    from toolpath.errors import NotCertifiedError
     from toolpath.report import input_lines, input_origin
 
     C = float(clearance)
@@ -545,7 +545,8 @@ def certify_with_clearance(prep, obstacles: Obstacles, clearance: float, corners
             g = int(too_close[np.argmin(chk.edge_distance[too_close])])
             raise NotCertifiedError(
                 f"the path is not clear of the obstacles: polygon {_segment_text(cert, g, lines)} is "
-                f"{chk.edge_distance[g]:.6g} from {obstacles.names[0] if len(obstacles.names) == 1 else 'the obstacles'}"
+                f"{chk.edge_distance[g]:.6g} from "
+                f"{obstacles.names[0] if len(obstacles.names) == 1 else 'the obstacles'}"
                 f", closer than the required clearance {C:g}"
                 + (f" ({len(too_close) - 1} more segment{'s' if len(too_close) > 2 else ''} too close)"
                    if len(too_close) > 1 else ""))

@@ -61,7 +61,8 @@ def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine
     """Certify the prepared path under the policies (paper §3–5, :mod:`toolpath.certify`).
 
     Returns the certificate: ``cert.path`` is split at corners and refined as the policies say (every
-    waypoint stays); ``cert.pieces`` are its pieces as Curves. Raises NotCertifiedError when a policy says ``error`` or repair is impossible.
+    waypoint stays); ``cert.pieces`` are its pieces as Curves. Raises NotCertifiedError when a policy
+    says ``error`` or repair is impossible.
     With ``obstacles`` (:class:`toolpath.obstacles.Obstacles`) the curve is also certified ``clearance``
     away from them, refining edges where needed (``cert.clearance`` holds the report's summary).
     """

@@ -389,7 +389,8 @@ def program_parts(pieces: list[Motion], settings: GcodeSettings):
     if s.spindle is not None:
         head.append(f"M3 S{_exact_text(s.spindle, 0, dialect, '--spindle')}")
     p0 = format_counts(t.q[0], s.decimals)
-    head += [f"G0 Z{_num(s.safe_z, s)}", f"G0 X{p0[0]} Y{p0[1]}", f"G1 Z{p0[2]} F{_exact_text(s.plunge_feed, s.decimals, dialect, '--plunge-feed')}"]
+    plunge = _exact_text(s.plunge_feed, s.decimals, dialect, '--plunge-feed')
+    head += [f"G0 Z{_num(s.safe_z, s)}", f"G0 X{p0[0]} Y{p0[1]}", f"G1 Z{p0[2]} F{plunge}"]
     timed = t.inv is not None
     if timed:
         head.append("G93")

@@ -22,7 +22,8 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   joint, where the corner turns the way an arc does its secant replaces its tangent (θ less φ_max / 4,
   length the half chord ``r sin(φ_max / 4)``), two arcs with θ < π/12 get none; then the line formulas
   above. Not modelled: the projection onto the arcs and its tolerance check (blendArcArcPostProcess), the
-  refusal of non-coplanar (helical) arcs (tpCreateArcArcBlend). Taking all arc joints as kinks at ``v · 0.1 / acc_scale``
+  refusal of non-coplanar (helical) arcs (tpCreateArcArcBlend). Taking all arc joints as kinks at
+  ``v · 0.1 / acc_scale``
   instead predicted toolpath's ``--arcs`` programs 19-70 % slow.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
