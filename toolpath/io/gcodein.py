@@ -70,21 +70,23 @@ def strip_comments(raw: str, source: str, lineno: int) -> str:
     return text
 
 
-def _words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
+def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
+    """The (letter, value) words of one line's code; parameters, expressions and stray text refused."""
     if "#" in text or "[" in text or "=" in text:
-            raise InputError("parameters and expressions (#, [ ]) are not read; expand them first",
-                             source, lineno)
-    words = []
-    pos = 0
+        raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
+    found = _WORD.findall(text)
+    if not _WORD.sub("", text).strip():        # the common case: nothing but words
+        return [(letter.upper(), float(value)) for letter, value in found]
+    words, pos = [], 0
     for m in _WORD.finditer(text):
         gap = text[pos:m.start()].strip()
         if gap:
-            raise InputError(f"cannot read {gap!r} (expected words like X1.5)", source, lineno)
+            raise InputError(f"cannot read {gap[:30]!r} (expected words like X1.5)", source, lineno)
         words.append((m.group(1).upper(), float(m.group(2))))
         pos = m.end()
     rest = text[pos:].strip()
     if rest:
-        raise InputError(f"cannot read {rest!r} (expected words like X1.5)", source, lineno)
+        raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
     return words
 
 
@@ -186,7 +188,7 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
         if _O_WORD.match(text_line):
             raise InputError("O-word subroutines and control flow are not read; expand the program "
                              "first", source, lineno)
-        words = _words(text_line, source, lineno)
+        words = read_words(text_line, source, lineno)
         seen: dict[str, float] = {}
         gs: list[float] = []
         ended = False

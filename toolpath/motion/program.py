@@ -15,19 +15,17 @@ parameters and expressions, rotary axes (A/B/C) and extruders (E).
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 import numpy as np
 
 from toolpath.errors import InputError
-from toolpath.io.gcodein import strip_comments
+from toolpath.io.gcodein import read_words, strip_comments
 
 RAPID, LINE, CW, CCW, DWELL, SYNC = 0, 1, 2, 3, 4, 5
 KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop"}
 MM_PER_INCH = 25.4
 
-_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _HARMLESS_G = {17, 18, 19, 20, 21, 40, 49, 54, 55, 56, 57, 58, 59, 59.1, 59.2, 59.3, 61, 61.1, 64, 80, 90,
                91, 90.1, 91.1, 93, 94, 43.1, 97, 98, 99, 8, 7}
 _REFUSED_G = {28: "G28 (go to a stored position)", 28.1: "G28.1", 30: "G30 (go to a stored position)",
@@ -73,25 +71,6 @@ class Moves:
         return len(self.kind)
 
 
-def _words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
-    if "#" in text or "[" in text or "=" in text:
-        raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
-    found = _WORD.findall(text)
-    if not _WORD.sub("", text).strip():        # the common case: nothing but words
-        return [(letter.upper(), float(value)) for letter, value in found]
-    words, pos = [], 0
-    for m in _WORD.finditer(text):
-        gap = text[pos:m.start()].strip()
-        if gap:
-            raise InputError(f"cannot read {gap[:30]!r} (expected words like X1.5)", source, lineno)
-        words.append((m.group(1).upper(), float(m.group(2))))
-        pos = m.end()
-    rest = text[pos:].strip()
-    if rest:
-        raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
-    return words
-
-
 _PLANE_AXES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
 _OFFSET_LETTER = {0: "I", 1: "J", 2: "K"}
 
@@ -118,7 +97,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
         line = strip_comments(raw, source, lineno)
         if not line or line == "%":
             continue
-        words = _words(line, source, lineno)
+        words = read_words(line, source, lineno)
         seen: dict[str, float] = {}
         gs: list[float] = []
         ms: list[float] = []
