@@ -42,3 +42,13 @@ def figure_eight(n: int = 42) -> np.ndarray:
 def write_csv(path, points) -> None:
     cols = "x,y,z"[: 2 * points.shape[1] - 1]
     np.savetxt(path, points, delimiter=",", header=cols, comments="", fmt="%.12g")
+
+
+def smooth_random_path(n: int, seed: int, turn: float = 1.3, ratio: float = 5.0) -> np.ndarray:
+    """A 2D walk that turns by up to ``turn`` radians a step, edge lengths varying by ``ratio``
+    (log-uniform): curvy, sometimes crossing itself."""
+    rng = np.random.default_rng(seed)
+    heading = np.cumsum(rng.uniform(-turn, turn, n - 1))
+    lengths = np.exp(rng.uniform(0, np.log(ratio), n - 1))
+    steps = np.column_stack([np.cos(heading), np.sin(heading)]) * lengths[:, None]
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])

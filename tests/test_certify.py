@@ -7,7 +7,7 @@ import pytest
 
 from tests.conftest import random_walk
 from tests.geometry_util import dense_polyline, polyline_self_intersects
-from tests.shapes import clean_contour, figure_eight, hairpin, helix_ramp, tight_spiral
+from tests.shapes import clean_contour, figure_eight, hairpin, helix_ramp, tight_spiral, smooth_random_path
 from toolpath.certify import (candidate_pairs, certify, corner_violations, hulls_meet_only_at_joint,
                               regions_overlap)
 from toolpath.curve import Curve
@@ -140,11 +140,7 @@ def test_split_corner_hull_test_is_exact_on_known_cases():
 
 
 def _smooth_random_path(n, seed):
-    rng = np.random.default_rng(seed)
-    heading = np.cumsum(rng.uniform(-1.3, 1.3, n - 1))
-    lengths = np.exp(rng.uniform(0, np.log(5), n - 1))
-    steps = np.column_stack([np.cos(heading), np.sin(heading)]) * lengths[:, None]
-    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+    return smooth_random_path(n, seed)
 
 
 def _end_to_end(seeds, n):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.shapes import smooth_random_path
 from tests.conftest import random_walk
 from tests.geometry_util import bezier_points, dense_polyline, polyline_self_intersects
 from toolpath import bounds
@@ -178,11 +179,7 @@ def test_exact_sixty_degree_corner_with_integer_coordinates_is_a_violation():
 
 # --- certified ⇒ the dense curve really does not cross itself --------------------------------------------
 def _smooth_path(n, seed):
-    rng = np.random.default_rng(seed)
-    heading = np.cumsum(rng.uniform(-1.4, 1.4, n - 1))
-    lengths = np.exp(rng.uniform(0, np.log(6), n - 1))
-    steps = np.column_stack([np.cos(heading), np.sin(heading)]) * lengths[:, None]
-    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+    return smooth_random_path(n, seed, turn=1.4, ratio=6.0)
 
 
 def _embed(P2, seed):
