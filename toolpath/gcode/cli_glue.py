@@ -144,7 +144,7 @@ def write_gcode_output(output, prep, curves, opts: dict, tolerance=None, decimal
 
 
 def write_timed_output(params: dict, output, times, positions, source: str = "<input>",
-                       input_units: str | None = None, alpha: float = 0.5) -> None:
+                       input_units: str | None = None, alpha: float = 0.5, certification=None) -> None:
     """G-code for timed keyframes (for the keyframes command path): G93 moves through ``positions``.
 
     ``params`` is the command's ``ctx.params`` (the G-code options are read from it by name);
@@ -155,7 +155,7 @@ def write_timed_output(params: dict, output, times, positions, source: str = "<i
     opts = params["gcode"] if "gcode" in params else {name: params.get(name) for name in NAMES}
     if opts.get("arcs") or opts.get("splines"):
         raise UsageError("timed keyframes are written as G93 G1 moves; --arcs/--splines do not apply")
-    header = {"input": source, "waypoints": len(positions), "alpha": alpha}
+    header = {"input": source, "waypoints": len(positions), "alpha": alpha, "certification": certification}
     s = settings_from(opts, params.get("tolerance"), params.get("decimals"), input_units, header)
     factor = {("mm", "in"): 1 / 25.4, ("in", "mm"): 25.4}.get((input_units or "mm", s.units), 1.0)
     text = render_timed(np.asarray(times, float), np.asarray(positions, float) * factor, s)

@@ -66,6 +66,7 @@ def smooth_trajectory(load_prepared, warn, output, out, machine_spec, rate, deci
     from toolpath import pipeline
     from toolpath.io.output import atomic_output
     from toolpath.keyframes import write_rows
+    from toolpath.report import certification_status
     from toolpath.motion.feed import feed_profile
     from toolpath.motion.machine import load_machine
     from toolpath.motion.trajectory import column_names, trajectory
@@ -99,7 +100,8 @@ def smooth_trajectory(load_prepared, warn, output, out, machine_spec, rate, deci
     if kind == "gcode":
         from toolpath.gcode.cli_glue import write_timed_output
         write_timed_output({"gcode": gcode, "decimals": decimals}, out, rows[:, 0],
-                           rows[:, 1:1 + dim], prep.waypoints.source, units, prep.alpha)
+                           rows[:, 1:1 + dim], prep.waypoints.source, units, prep.alpha,
+                           certification_status(cert))
     else:
         with atomic_output(out) as stream:
             write_rows(stream, rows, column_names(dim), kind, prep.alpha, decimals)
