@@ -219,7 +219,12 @@ def _csv(path, P):
 
 
 def test_cli_refuses_the_corner_and_the_bow_tie_at_1e80(tmp_path):
-    src = _csv(tmp_path / "corner.csv", corner(5.7, 1e80))
+    # The command line reads coordinates up to 1e60 (io: beyond, exit 3); the certifier itself is checked
+    # at 1e80 in the library tests above. At 1e55 the CLI runs the scaled certification end to end.
+    far = _csv(tmp_path / "far.csv", corner(5.7, 1e80))
+    proc = run_cli("check", far, "--json")
+    assert proc.returncode == 3 and "far.csv:2" in proc.stderr and "1e+60" in proc.stderr
+    src = _csv(tmp_path / "corner.csv", corner(5.7, 1e55))
     proc = run_cli("check", src, "--json")
     assert proc.returncode == 4
     report = json.loads(proc.stdout)
@@ -229,7 +234,7 @@ def test_cli_refuses_the_corner_and_the_bow_tie_at_1e80(tmp_path):
     proc = run_cli("smooth", src, "--corners", "error", "-o", out)
     assert proc.returncode == 4 and not out.exists()
     assert "waypoint 1 (line 3)" in proc.stderr and "5.7°" in proc.stderr
-    src = _csv(tmp_path / "bow.csv", bow_tie_3d(1e80))
+    src = _csv(tmp_path / "bow.csv", bow_tie_3d(1e55))
     proc = run_cli("check", src, "--closed", "--json")
     assert proc.returncode == 4 and json.loads(proc.stdout)["overlaps"]["polygon_crossings"]
     proc = run_cli("smooth", src, "--closed", "-o", out)
@@ -279,7 +284,7 @@ def test_scaling_refuses_digits_it_would_lose():
 
 def test_cli_digits_the_scaling_would_lose_exit_3_naming_the_line(tmp_path):
     src = tmp_path / "lost.csv"
-    src.write_text("x,y\n1e150,0\n1e150,1e149\n2e149,1e-170\n")
+    src.write_text("x,y\n1e55,0\n1e55,1e54\n2e54,1e-275\n")
     for cmd in (("check", src), ("smooth", src, "-o", tmp_path / "o.csv"),
                 ("smooth", src, "-o", tmp_path / "o.nc")):
         proc = run_cli(*cmd)
@@ -355,9 +360,9 @@ def test_clearance_and_inside_are_sound_at_every_scale(tmp_path, scale):
 
 
 def test_cli_inside_a_huge_box_is_not_certified(tmp_path):
-    mesh = _obj(tmp_path / "box.obj", BOX_V * 1e140, BOX_F)
-    inside = _csv(tmp_path / "in.csv", np.array([[0.0, -0.1, 0], [0.1, 0.1, 0.1], [0.2, 0.1, 0]]) * 1e140)
-    proc = run_cli("check", inside, "--obstacles", mesh, "--clearance", "1e139", "--json")
+    mesh = _obj(tmp_path / "box.obj", BOX_V * 1e55, BOX_F)
+    inside = _csv(tmp_path / "in.csv", np.array([[0.0, -0.1, 0], [0.1, 0.1, 0.1], [0.2, 0.1, 0]]) * 1e55)
+    proc = run_cli("check", inside, "--obstacles", mesh, "--clearance", "1e54", "--json")
     assert proc.returncode == 4 and json.loads(proc.stdout)["clearance"]["inside"]
 
 
