@@ -369,7 +369,10 @@ def _toml_line(text: str, key: str) -> int:
 
 
 def _read_toml(text: str, path: str) -> Machine:
-    import tomllib
+    try:
+        import tomllib
+    except ImportError:                       # Python 3.10: the same parser, as a package (pyproject)
+        import tomli as tomllib
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
