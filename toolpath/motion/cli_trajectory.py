@@ -26,7 +26,9 @@ def trajectory_options(f):
         return f(*args, **kwargs)
     return click.option("--machine", metavar="SPEC", default=None,
                         help="The machine's limits (grbl, linuxcnc, marlin, a Grbl $$ dump, a LinuxCNC "
-                             "INI or a TOML file): with --to trajectory, the motion stays within its "
+                             "INI or a TOML file). With G-code output: the fastest program it runs within "
+                             "--tolerance (lines/arcs at E, E/2, E/5), its predicted cycle time in the header "
+                             "and the report's motion key. With --to trajectory: the motion stays within its "
                              "per-axis velocity and acceleration everywhere.")(wrapper)
 
 
