@@ -51,11 +51,6 @@ def boxes3(scene) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def box_distance(p, boxes) -> float:
-    """Exact Euclidean distance of point p (length 3) to the union of axis-aligned boxes."""
-    return min(float(np.linalg.norm(np.maximum(np.maximum(lo - p, 0.0), p - hi))) for lo, hi in boxes)
-
-
 def scene_mesh(scene):
     import trimesh
 
@@ -101,11 +96,6 @@ def plan(scene, planner: str, seed: int, simplify: bool, time_limit: float = 2.0
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
 
-    def position(s):
-        if se3:
-            return np.array([s.getX(), s.getY(), s.getZ()])
-        return np.array([s[0], s[1], s[2] if dim == 3 else 0.0])
-
     # OMPL checks a motion at states at most resolution × extent apart (in SE(3) the position moves no
     # more than the full metric). Between two checked states at distance ≥ T from a box corner, the
     # straight edge keeps at least sqrt(T² − (spacing/2)²): T is raised by that dip, so that verification
@@ -114,8 +104,23 @@ def plan(scene, planner: str, seed: int, simplify: bool, time_limit: float = 2.0
     base = CLEARANCE + MARGIN
     threshold = float(base + (base - np.sqrt(base ** 2 - (spacing / 2) ** 2)))
 
+    # The checker runs in Python for every state OMPL tests: plain floats, squared distances, no numpy
+    # per call (about 6x faster, which is what lets PRM find the 3D window within its time limit).
+    flat = [(tuple(map(float, lo)), tuple(map(float, hi))) for lo, hi in boxes]
+    t2 = threshold * threshold
+
     def valid(s):
-        return bool(box_distance(position(s), boxes) >= threshold)
+        if se3:
+            x, y, z = s.getX(), s.getY(), s.getZ()
+        else:
+            x, y, z = s[0], s[1], (s[2] if dim == 3 else 0.0)
+        for (lx, ly, lz), (hx, hy, hz) in flat:
+            dx = lx - x if x < lx else (x - hx if x > hx else 0.0)
+            dy = ly - y if y < ly else (y - hy if y > hy else 0.0)
+            dz = lz - z if z < lz else (z - hz if z > hz else 0.0)
+            if dx * dx + dy * dy + dz * dz < t2:
+                return False
+        return True
 
     ss.setStateValidityChecker(valid)
     si = ss.getSpaceInformation()
