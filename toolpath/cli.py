@@ -13,20 +13,18 @@ import sys
 import click
 
 from toolpath import pipeline
-from toolpath.errors import NotCertifiedError, ToolpathError, UsageError
+from toolpath.cli_common import load, load_clearance, open_outputs, warn
+from toolpath.cli_plot import plot_input
+from toolpath.cli_smooth import OUTPUT_FORMATS, output_format, write_curve
+from toolpath.errors import ToolpathError, UsageError
 from toolpath.gcode.cli_glue import gcode_options
-from toolpath.io import INPUT_FORMATS, read_waypoints
-from toolpath.io.output import STDOUT, Outputs, atomic_output
+from toolpath.io import INPUT_FORMATS
+from toolpath.io.output import STDOUT
 from toolpath.motion.cli_trajectory import output_kind, smooth_trajectory, trajectory_options
 from toolpath.waypoints import DEFAULT_MERGE_TOL
 
-OUTPUT_FORMATS = ("csv", "json", "svg", "bezier", "gcode", "trajectory")
-OUTPUT_BY_EXTENSION = {".csv": "csv", ".txt": "csv", ".json": "json", ".svg": "svg",
-                       ".nc": "gcode", ".ngc": "gcode", ".gcode": "gcode", ".tap": "gcode"}
-#: Extensions of formats smooth does not write: refused rather than filled with CSV (``--to`` overrides).
-PICTURE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".gif", ".bmp", ".tif", ".tiff", ".webp", ".pdf", ".eps",
-                      ".ps")
-MESH_EXTENSIONS = (".stl", ".obj", ".ply", ".off", ".glb", ".gltf", ".3mf", ".step", ".stp", ".dxf")
+__all__ = ["Group", "check", "clearance_options", "cli", "input_options", "main", "plot", "policy_options",
+           "smooth"]
 
 
 class Group(click.Group):
@@ -63,11 +61,6 @@ class Group(click.Group):
             ctx.exit(1)
 
 
-def warn(ctx, message: str) -> None:
-    if not ctx.find_root().params.get("quiet") and not ctx.params.get("quiet"):
-        click.echo(f"toolpath: warning: {message}", err=True)
-
-
 def input_options(f):
     """Options that say how to read the input and shape the curve (shared by every command)."""
     options = [
@@ -101,21 +94,6 @@ def clearance_options(f):
                           "A 2D path lies in the plane z = 0.")(f)
     return f
 
-
-def load_clearance(obstacles, clearance):
-    """(Obstacles, C) from the options, or (None, None) when not asked for."""
-    if not obstacles and clearance is None:
-        return None, None
-    if not obstacles:
-        raise UsageError("--clearance needs at least one --obstacles MESH")
-    if clearance is None:
-        raise UsageError("--obstacles needs --clearance C (the distance to keep from them)")
-    if not (clearance > 0 and clearance < float("inf")):
-        raise UsageError(f"--clearance must be a positive number, got {clearance}")
-    from toolpath.obstacles import load_obstacles
-    return load_obstacles(obstacles), clearance
-
-
 def policy_options(corners_help: str, overlaps_help: str):
     """``--corners split|error|ignore`` and ``--overlaps refine|error|ignore`` (paper §5 rules)."""
     def decorate(f):
@@ -124,24 +102,6 @@ def policy_options(corners_help: str, overlaps_help: str):
         return click.option("--corners", type=click.Choice(("split", "error", "ignore")), default="split",
                             show_default=True, help=corners_help)(f)
     return decorate
-
-
-def load(ctx, path, input_format, columns, alpha, closed, merge_tol, time_column=None):
-    from toolpath import progress
-    bar = progress.for_cli(bool(ctx.params.get("quiet")))     # stderr only, and only on a terminal
-    try:
-        progress.report(bar, "reading", 0, 1)
-        wp = read_waypoints(path, input_format, columns, time_column)
-        progress.report(bar, "reading", 1, 1)
-    finally:
-        if bar is not None:
-            bar.close()
-    prep = pipeline.prepare(wp, alpha, closed, merge_tol)
-    for message in prep.warnings:
-        warn(ctx, message)
-    return prep
-
-
 @click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="toolpath")
 def cli():
@@ -242,107 +202,15 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
                      gcode_params=ctx.params)
         outs.commit()
         return
-    from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
     from toolpath.arclength import size_refusal   # too many points: refused before any curve work
     problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
     if problem:
         raise UsageError(problem)
     obs, clearance = load_clearance(obstacles, clearance)
-    bar = progress.for_cli(bool(quiet))          # stderr only, and only on a terminal
-    try:
-        progress.report(bar, "certifying", 0, 1)
-        if fmt in ("gcode", "bezier"):
-            cert = pipeline.certify_path(prep, corners, overlaps, obs, clearance)
-        else:                                    # the samples are taken alongside where they can be
-            cert, samples = pipeline.certify_and_sample(prep, corners, overlaps, obs, clearance, count=count,
-                                                        step=step, tolerance=tolerance)
-        progress.report(bar, "certifying", 1, 1)
-    finally:
-        if bar is not None:
-            bar.close()
-    if not cert.certified:
-        warn(ctx, "the curve is not certified (" + "; ".join(cert.notes or ["a rule was ignored"]) + ")")
-    elif getattr(cert, "crossings_allowed", False):
-        warn(ctx, cert.notes[-1])
-    if fmt == "gcode":
-        from toolpath.gcode.cli_glue import write_gcode_output
-        from toolpath.report import certification_status
-        motion_report = write_gcode_output(out, prep, cert.pieces, gcode, ctx.params.get("tolerance"),
-                                           decimals, certification_status(cert), machine)
-        for message in (motion_report or {}).get("warnings", []):
-            warn(ctx, message)
-        _finish(outs, report, cert, prep, motion=motion_report)
-        return
-    if fmt == "bezier":
-        from toolpath.io.polyline import write_bezier
-        with atomic_output(out) as stream:
-            write_bezier(stream, cert.pieces, decimals)
-        _finish(outs, report, cert, prep)
-        return
-    bar = progress.for_cli(bool(quiet))
-    try:
-        progress.report(bar, "sampling", 0, 1)
-        sampling = samples()
-        progress.report(bar, "sampling", 1, 1)
-        pieces = sampling.pieces
-        from toolpath.io import polyline
-        progress.report(bar, "writing", 0, 1)
-        with atomic_output(out) as stream:
-            if fmt == "csv":
-                polyline.write_polyline_csv(stream, sampling.points, decimals)
-            elif fmt == "json":
-                polyline.write_json(stream, pieces, alpha, decimals)
-            else:
-                polyline.write_svg(stream, pieces, prep.waypoints.points)
-        progress.report(bar, "writing", 1, 1)
-    finally:
-        if bar is not None:
-            bar.close()
-    if sampling.last_step is not None and not quiet:
-        click.echo(f"toolpath: info: length {sampling.length:.17g}, {sampling.written(fmt)} samples, final "
-                   f"step {sampling.last_step:.17g} (step {step:g})", err=True)
-    _finish(outs, report, cert, prep, length=sampling.length, samples=sampling.written(fmt))
-
-
-def output_format(output, to) -> str:
-    """smooth's output format: ``--to``, else OUT's extension, else csv.
-
-    An extension naming a format smooth does not write (a picture, a mesh) is refused: filling
-    ``pic.png`` with CSV helps nobody."""
-    if to or not output or output == STDOUT:
-        return to or "csv"
-    ext = os.path.splitext(output)[1].lower()
-    if ext in PICTURE_EXTENSIONS:
-        raise UsageError(f"{output}: smooth does not draw pictures; use `toolpath plot INPUT -o {output}`, "
-                         "or give --to csv|json|svg|bezier|gcode to write that format under this name")
-    if ext in MESH_EXTENSIONS:
-        raise UsageError(f"{output}: smooth writes csv, json, svg, bezier or gcode, not a {ext[1:]} file; "
-                         "choose one with --to")
-    return OUTPUT_BY_EXTENSION.get(ext, "csv")
-
-
-def open_outputs(ctx, inputs) -> Outputs:
-    """The run's outputs; whatever ends the command before ``commit`` removes their temporary files."""
-    outs = Outputs([(label, path) for label, path in inputs if path is not None])
-    ctx.call_on_close(outs.abort)
-    return outs
-
-
-def _finish(outs, report, cert, prep, length=None, samples=None, motion=None) -> None:
-    """Write the report (when asked for; ``motion``: the predicted cycle time on a machine), then put
-    every output in place at once."""
-    if report is not None:
-        import json
-
-        from toolpath.report import make_report
-        content = make_report(cert, prep, length=length, samples=samples)
-        if motion is not None:
-            content["motion"] = motion
-        with atomic_output(report) as stream:
-            json.dump(content, stream, indent=1)
-            stream.write("\n")
-    outs.commit()
+    write_curve(ctx, prep, fmt, outs, out, report, corners=corners, overlaps=overlaps, obs=obs,
+                clearance=clearance, count=count, step=step, tolerance=tolerance, decimals=decimals,
+                gcode=gcode, machine=machine, quiet=quiet)
 
 
 @cli.command()
@@ -407,62 +275,8 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
     The curve is built exactly as `smooth` builds it from the same options, so the picture shows the
     curve you get. Needs matplotlib: pip install 'toolpath[plot]'.
     """
-    from toolpath import plot as plotting
-    from toolpath import progress
-
-    if output == "-" and not to:
-        raise UsageError("-o - writes the picture to stdout: say which format with --to png|svg")
-    fmt = plotting.format_for(output, to)
-    outs = open_outputs(ctx, [("INPUT", input)] + [("--obstacles", m) for m in obstacles])
-    out = outs.add(output, "-o", binary=True)
-    alphas = plotting.parse_alphas(compare_alpha) if compare_alpha is not None else []
-    plotting.require_matplotlib()
-    bar = progress.for_cli(quiet)
-    try:
-        prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
-        obs = None
-        if obstacles:
-            from toolpath.obstacles import load_obstacles
-            obs = load_obstacles(obstacles)
-        if clearance is not None:
-            obs, clearance = load_clearance(obstacles, clearance)
-        progress.report(bar, "certifying", 0, 1)
-        try:
-            cert = pipeline.certify_path(prep, corners, overlaps, obs if clearance is not None else None,
-                                         clearance)
-            curves = cert.pieces
-        except NotCertifiedError as exc:
-            if "error" in (corners, overlaps):
-                raise
-            # Nothing can repair it: show the path as given, and why (that is what a picture is for).
-            warn(ctx, f"not certified: {exc}; the picture shows the path as given, with its violations")
-            cert = pipeline.certify_as_given(prep, obs if clearance is not None else None, clearance)
-            curves = cert.pieces
-        progress.report(bar, "certifying", 1, 1)
-        dim = prep.waypoints.points.shape[1]
-        if view is None:
-            view = "xy"
-        elif dim == 2 and view in ("xz", "yz"):
-            warn(ctx, f"the path is 2D (z = 0): --view {view} shows it edge-on")
-        scene = plotting.Scene(prep.waypoints.points, curves,
-                               title=title if title is not None else
-                               os.path.basename(prep.waypoints.source))
-        scene.marks = plotting.marks_from_certificate(cert)
-        scene.certified = bool(cert.certified) and bool(
-            (getattr(cert, "clearance", None) or {}).get("certified", True))
-        scene.compare = [(a, plotting.with_alpha(curves, a)) for a in alphas]
-        if obs is not None:
-            scene.obstacles = [obs.triangles]
-        if bounds:
-            scene.regions = plotting.regions_of(curves)
-        scene.subtitle = plotting.describe(scene, view)
-        fig = plotting.draw(scene, view, progress=bar)
-        with atomic_output(out, binary=True) as stream:
-            plotting.save(fig, stream, fmt, view)
-        outs.commit()
-    finally:
-        if bar is not None:
-            bar.close()
+    plot_input(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol, quiet, view, bounds,
+               compare_alpha, obstacles, title, corners, overlaps, clearance)
 
 
 def main():
