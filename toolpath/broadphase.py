@@ -10,6 +10,8 @@ import numpy as np
 
 from toolpath import compiled
 
+__all__ = ["ABI", "BRUTE", "available", "box_pairs"]
+
 ABI = 1                                # bp_abi() of the C file
 
 _LIB = compiled.library("_broadphase", "bp_abi", ABI, "the numpy broad phase")

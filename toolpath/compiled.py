@@ -13,6 +13,8 @@ import importlib
 import os
 import warnings
 
+__all__ = ["library"]
+
 
 def library(name: str, abi_symbol: str, abi: int, fallback: str) -> ctypes.CDLL | None:
     """``toolpath.<name>`` as a CDLL whose ``abi_symbol()`` returns ``abi``, or None (``fallback`` names

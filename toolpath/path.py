@@ -15,6 +15,8 @@ import numpy as np
 
 from toolpath.curve import Curve, Pieces
 
+__all__ = ["KEEP", "Path", "WINDOW"]
+
 #: Segments per window: a window's curve and its temporaries stay within some tens of megabytes.
 WINDOW = 1 << 16
 #: Window curves kept at once (about 20 MB each in 3D).

@@ -25,6 +25,8 @@ import sys
 import time
 from typing import Callable, Iterable, Iterator, TypeVar
 
+__all__ = ["Bar", "Callback", "DEFAULT_DELAY", "for_cli", "report", "steps"]
+
 Callback = Callable[[str, float, float], None]
 T = TypeVar("T")
 

@@ -18,6 +18,8 @@ import numpy as np
 
 from toolpath.certify import Certificate
 
+__all__ = ["DETAIL_LIMIT", "certification_status", "input_lines", "input_origin", "make_report", "summary_text"]
+
 DETAIL_LIMIT = 200          # at most this many violations are spelled out per kind
 
 

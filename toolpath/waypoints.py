@@ -13,6 +13,9 @@ import numpy as np
 from toolpath.curve import MAX_COORDINATE, edge_lengths
 from toolpath.errors import InputError
 
+__all__ = ["DEFAULT_MERGE_TOL", "MAX_INPUT_COORDINATE", "MIN_INPUT_EXTENT", "Merged", "Waypoints", "check_values",
+           "merge_duplicates"]
+
 #: Default merge tolerance, relative to the diagonal of the waypoints' bounding box.
 DEFAULT_MERGE_TOL = 1e-9
 #: Largest coordinate read. The curve's own bound (MAX_COORDINATE) keeps squared lengths finite, but the

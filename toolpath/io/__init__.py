@@ -20,6 +20,9 @@ import numpy as np
 from toolpath.errors import InputError, UsageError
 from toolpath.waypoints import Waypoints
 
+__all__ = ["FORMATS_BY_EXTENSION", "INPUT_FORMATS", "MAX_JSON_BYTES", "MAX_TABLE_LINE", "TextStream", "count_lines",
+           "detect_format", "open_input", "read_text", "read_waypoints", "source_name"]
+
 FORMATS_BY_EXTENSION = {
     ".csv": "csv", ".txt": "csv", ".tsv": "csv", ".dat": "csv", ".json": "json",
     ".nc": "gcode", ".ngc": "gcode", ".gcode": "gcode", ".tap": "gcode",

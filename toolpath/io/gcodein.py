@@ -29,6 +29,8 @@ import numpy as np
 from toolpath.errors import InputError
 from toolpath.waypoints import Waypoints
 
+__all__ = ["MAX_LINE", "RADIUS_RELATIVE", "RADIUS_TOLERANCE", "read_gcode", "read_words", "strip_comments"]
+
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _COMMENT = re.compile(r"\([^)]*\)")
 _O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")

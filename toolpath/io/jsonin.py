@@ -22,6 +22,8 @@ import numpy as np
 from toolpath.errors import InputError, UsageError
 from toolpath.waypoints import Waypoints
 
+__all__ = ["MAX_DEPTH", "read_json"]
+
 _TOKENS = re.compile(r'"(?:\\.|[^"\\])*"|[\[\]{}]|\n')
 #: Deepest nesting read: waypoints need 3 levels ({"waypoints": [[x, y]]}); Python's parser recurses.
 MAX_DEPTH = 64

@@ -32,6 +32,9 @@ import tempfile
 
 from toolpath.errors import InputError, UsageError
 
+__all__ = ["CLOSED_STD", "Output", "Outputs", "STDOUT", "atomic_output", "guard_std_streams",
+           "install_signal_handlers", "read_option_text", "require_stdin"]
+
 STDOUT = "-"
 
 #: Temporary files of this process not yet renamed or removed: what a signal handler must remove.

@@ -12,6 +12,9 @@ from __future__ import annotations
 import numpy as np
 import orjson
 
+__all__ = ["AXES", "joined", "rounded", "write_bezier", "write_csv", "write_json", "write_json_doc",
+           "write_polyline_csv", "write_svg", "write_table"]
+
 AXES = ("x", "y", "z")
 
 

@@ -22,6 +22,8 @@ from toolpath.errors import InputError, UsageError
 from toolpath.io import count_lines
 from toolpath.waypoints import Waypoints
 
+__all__ = ["read_table"]
+
 _DELIMITERS = ((";", "semicolon"), (",", "comma"), ("\t", "tab"))
 
 
