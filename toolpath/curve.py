@@ -12,8 +12,11 @@ segments too; a closed piece wraps around.
 from __future__ import annotations
 
 import functools
+import numbers
 
 import numpy as np
+
+__all__ = ["Curve", "MAX_COORDINATE", "Pieces", "edge_lengths", "join_pieces"]
 
 #: Coordinates beyond this magnitude are refused: squared lengths of edges must not overflow.
 MAX_COORDINATE = 1e150
@@ -109,9 +112,14 @@ class Curve(Pieces):
         ``breaks`` (interior vertex indices of an open curve): the path is split there into *pieces*
         that meet at exact-stop corners; each side of a break uses the phantom point of a piece end,
         so the segments are exactly those of separate pieces (:meth:`pieces`), computed all at once."""
-        P = np.array(points, dtype=float)
+        try:
+            P = np.array(points, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError("points must be an (n, d) array of numbers") from None
         if P.ndim != 2 or P.shape[1] < 1:
             raise ValueError(f"points must have shape (n, d), got {P.shape}")
+        if isinstance(alpha, (bool, str)) or not isinstance(alpha, numbers.Real):
+            raise ValueError(f"alpha must be a number, got {alpha!r}")
         if not 0.0 <= alpha <= 1.0:
             raise ValueError(f"alpha must lie in [0, 1], got {alpha}")
         n = len(P)
@@ -271,6 +279,15 @@ class Curve(Pieces):
         seg, t = np.broadcast_arrays(seg, t)
         t = t[..., None]
         C = self._coef
+        try:
+            return self._segment_eval(C, seg, t, order, out)
+        except IndexError:                   # numpy's words for a segment index out of range
+            n = self.n_segments
+            bad = seg[(seg < -n) | (seg >= n)]
+            raise ValueError(f"seg must lie in 0..{n - 1} (the segments of the curve), "
+                             f"got {int(bad.flat[0]) if bad.size else seg}") from None
+
+    def _segment_eval(self, C, seg, t, order, out):
         if order == 0:
             # Horner in place, one coefficient gathered at a time: two arrays of the size of the
             # result live at once, not six (fresh memory costs more here than the arithmetic).
@@ -302,6 +319,8 @@ class Curve(Pieces):
     def split_parameter(self, u) -> tuple[np.ndarray, np.ndarray]:
         """Global parameter ``u`` in [0, n_segments] → (segment index, local t in [0, 1])."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, float(self.n_segments))
+        if not np.isfinite(u).all():
+            raise ValueError("u must be finite (a global parameter in [0, n_segments])")
         seg = np.minimum(np.floor(u).astype(np.intp), self.n_segments - 1)
         return seg, u - seg
 
