@@ -262,12 +262,17 @@ def read(source: str | os.PathLike, *, format: str | None = None,
             columns = ",".join(str(c) for c in columns)
         except TypeError:
             raise UsageError(f"columns must be names or indices, got {columns!r}") from None
-    if isinstance(source, os.PathLike) or (isinstance(source, str) and "\n" not in source):
-        try:
-            return read_waypoints(os.fspath(source), format, columns)
-        except OSError as exc:
-            raise InputError((exc.strerror or "cannot read it").lower(), os.fspath(source)) from None
-    if not isinstance(source, str):
-        raise UsageError(f"source must be a file name or text, got {type(source).__name__}")
-    stream = TextStream(io.BytesIO(source.encode("utf-8", "surrogatepass")), "<text>")
-    return _read(stream, format or detect_format("<text>", stream.head(1 << 16)), "<text>", columns, None)
+    if isinstance(source, str) and not source.strip():
+        raise UsageError("source must be a file name or text, got an empty string")
+    try:
+        if isinstance(source, os.PathLike) or (isinstance(source, str) and "\n" not in source):
+            try:
+                return read_waypoints(os.fspath(source), format, columns)
+            except OSError as exc:
+                raise InputError((exc.strerror or "cannot read it").lower(), os.fspath(source)) from None
+        if not isinstance(source, str):
+            raise UsageError(f"source must be a file name or text, got {type(source).__name__}")
+        stream = TextStream(io.BytesIO(source.encode("utf-8", "surrogatepass")), "<text>")
+        return _read(stream, format or detect_format("<text>", stream.head(1 << 16)), "<text>", columns, None)
+    except UsageError as exc:                # the readers word their options as flags (--columns)
+        raise parameter_words(exc) from None

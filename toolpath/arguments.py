@@ -61,27 +61,54 @@ def choice(name: str, value: Any, choices: Sequence[str]) -> str:
 
 def as_waypoints(points: Any) -> Waypoints:
     """Waypoints from a list, an ndarray, anything with ``__array__`` or :class:`Waypoints` (as given,
-    with their source and lines: what :func:`read` returns)."""
+    with their source and lines: what :func:`read` returns).
+
+    Examples
+    --------
+    >>> as_waypoints([[0, 0], [1, 2]]).points.tolist()
+    [[0.0, 0.0], [1.0, 2.0]]
+    >>> as_waypoints([[0, 0], [1, None]])
+    Traceback (most recent call last):
+    ...
+    toolpath.errors.UsageError: points[1, 1] is None: every coordinate must be a finite number
+    """
     if isinstance(points, Waypoints):
+        _check_points(points.points, points.points)
         return points
     if isinstance(points, (str, bytes, os.PathLike)):
         raise UsageError("points must be an (n, 2) or (n, 3) array of numbers, got a "
                          f"{type(points).__name__}; read a file with toolpath.read(path)")
     try:
-        P = np.array(points, dtype=float)            # a copy: the caller's array is never changed
+        raw = np.asarray(points)
     except (TypeError, ValueError):
+        raw = None
+    if raw is not None and raw.dtype.kind not in "biufO":     # text, complex numbers, dates: not coordinates
+        what = {"c": "complex numbers", "U": "text", "S": "text"}.get(raw.dtype.kind, "other values")
+        raise UsageError(f"points must be an (n, 2) or (n, 3) array of numbers, got {what}")
+    try:
+        P = np.array(raw, dtype=float)               # a copy: the caller's array is never changed
+    except (TypeError, ValueError):
+        raw = None
+    if raw is None:
         raise UsageError("points must be an (n, 2) or (n, 3) array of numbers "
-                         "(every point with the same number of coordinates)") from None
+                         "(every point with the same number of coordinates)")
+    _check_points(P, raw)
+    return Waypoints(P, np.zeros(len(P), dtype=np.int64), ARRAY_SOURCE)
+
+
+def _check_points(P: np.ndarray, raw: np.ndarray) -> None:
+    """Shape (n, 2) or (n, 3), every coordinate finite (``raw``: as given, to name a non-number)."""
     if P.ndim != 2 or P.shape[1] not in (2, 3):
         raise UsageError(f"points must be (n, 2) or (n, 3), got shape {P.shape}")
     bad = ~np.isfinite(P)
     if bad.any():
         row, col = map(int, np.argwhere(bad)[0])
-        raise UsageError(f"points[{row}, {col}] is {P[row, col]}: every coordinate must be finite")
-    return Waypoints(P, np.zeros(len(P), dtype=np.int64), ARRAY_SOURCE)
+        given = raw[row, col]
+        what = repr(given) if raw.dtype.kind == "O" and not isinstance(given, numbers.Real) else P[row, col]
+        raise UsageError(f"points[{row}, {col}] is {what}: every coordinate must be a finite number")
 
 
-_FLAG = re.compile(r"--([a-z][a-z-]*)")
+_FLAG = re.compile(r"(?<![\w-])--([a-z][a-z-]*)")
 _FLAG_NAMES = {"arcs": "motion='arcs'", "splines": "motion='splines'"}
 
 
