@@ -68,6 +68,12 @@ class Pieces:
     def n_pieces(self) -> int:
         return len(self.breaks) + 1
 
+    def __repr__(self) -> str:
+        """One line, however many points (a notebook prints it)."""
+        pieces = f", pieces={self.n_pieces}" if len(self.breaks) else ""
+        return (f"{type(self).__name__}(segments={self.n_segments}, dim={self.dim}, alpha={self.alpha:g}, "
+                f"closed={self.closed}{pieces})")
+
 
 class Curve(Pieces):
     """A Catmull-Rom piece through ``points`` (shape ``(n, d)``) with parameter exponent ``alpha``.
@@ -101,6 +107,8 @@ class Curve(Pieces):
     (3, (3, 4, 2))
     >>> c(np.array([0.0, 3.0])).tolist()           # the curve interpolates the waypoints
     [[0.0, 0.0], [3.0, 2.0]]
+    >>> c
+    Curve(segments=3, dim=2, alpha=0.5, closed=False)
     """
 
     def __init__(self, points, alpha: float = 0.5, closed: bool = False, lead=None, trail=None,

@@ -7,11 +7,18 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from toolpath.arguments import MOTIONS, choice, flag, number, parameter_words, positive
+from toolpath.curve import Curve
 from toolpath.errors import UsageError
+
+if TYPE_CHECKING:                 # for the hints only: importing them here would load the certifier
+    from toolpath.arclength import Sampling
+    from toolpath.certify import Certificate
+    from toolpath.pipeline import Prepared
 
 __all__ = ["Report", "Result"]
 
@@ -82,7 +89,9 @@ class Result:
     [(3, 4, 2)]
     """
 
-    def __init__(self, prep, cert, sampling, report: dict, warnings: list, tolerance: float | None):
+    def __init__(self, prep: Prepared, cert: Certificate, sampling: Sampling, report: dict, warnings: list[str],
+                 tolerance: float | None):
+        """Made by :func:`toolpath.smooth` (the prepared waypoints, their certificate and samples)."""
         self._prep, self._cert, self._sampling = prep, cert, sampling
         self._tolerance = tolerance
         self.report = Report(report)
@@ -90,26 +99,32 @@ class Result:
 
     @property
     def points(self) -> np.ndarray:
+        """The samples of all pieces joined, shape ``(m, d)``."""
         return self._sampling.points
 
     @property
     def pieces(self) -> list[np.ndarray]:
+        """The samples of each piece; consecutive pieces share their corner point."""
         return [p for p, _ in self._sampling.pieces]
 
     @property
     def bezier(self) -> list[np.ndarray]:
+        """Each piece's Bézier control points, shape ``(segments, 4, d)`` (Eq. 2)."""
         return [c.bezier for c in self._cert.pieces]
 
     @property
-    def curves(self) -> list:
+    def curves(self) -> list[Curve]:
+        """Each piece as a :class:`~toolpath.curve.Curve`, to evaluate anywhere."""
         return list(self._cert.pieces)
 
     @property
     def certified(self) -> bool:
+        """Whether every rule of the paper's §3-5 holds for the curve (``report["certified"]``)."""
         return self.report.certified
 
     @property
     def length(self) -> float:
+        """Arc length of the whole path."""
         return float(self._sampling.length)
 
     def __repr__(self) -> str:

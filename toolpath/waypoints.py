@@ -38,6 +38,8 @@ class Waypoints:
     >>> wp = Waypoints([[0, 0], [1, 0], [1, 1]])
     >>> len(wp), wp.lines.tolist()
     (3, [0, 0, 0])
+    >>> wp                                   # one line, however many points
+    Waypoints(n=3, dim=2, source='<input>')
     """
 
     points: np.ndarray
@@ -55,6 +57,11 @@ class Waypoints:
 
     def __array__(self, dtype=None, copy=None):
         return self.points if dtype is None else self.points.astype(dtype)
+
+    def __repr__(self) -> str:
+        dim = self.points.shape[1] if self.points.ndim == 2 else 0
+        extra = (f", units={self.units!r}" if self.units else "") + (", timed" if self.times is not None else "")
+        return f"Waypoints(n={len(self.points)}, dim={dim}, source={self.source!r}{extra})"
 
     def __len__(self) -> int:
         return len(self.points)
@@ -96,10 +103,10 @@ class Merged:
 
     waypoints: Waypoints
     merged: int                      # consecutive duplicates removed
-    merged_lines: list               # input lines of the removed waypoints
+    merged_lines: list = field(repr=False)            # input lines of the removed waypoints
     dropped_closing: bool = False    # a closed path's repeated first point was dropped
     tolerance: float = 0.0
-    kept: np.ndarray | None = None   # input index of every kept waypoint
+    kept: np.ndarray | None = field(default=None, repr=False)   # input index of every kept waypoint
 
 
 def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: bool = False) -> Merged:
