@@ -30,11 +30,25 @@ fail: "Waited 3 seconds for master", "insmod for tpmod failed"). Only one LinuxC
 memory) the display program notices, stops, and whatever was sampled is still measured. Needs
 linuxcnc-uspace and the system python3's ``linuxcnc`` module; the tests do not.
 
-Last run (model after the blend fixes of this branch): G1 lines at 0.01 and 0.002 mm 0.5-1.4 % short of
-LinuxCNC (contour 5.813 / 5.860 s, helix 11.568 / 11.624 s, curls 4.689 / 4.750 s, wiggly 7.331 /
-7.383 s at 0.01 mm); planar --arcs 0.4-2.4 % short; the helix's helical --arcs 13.65 % short (11.989 /
-13.884 s: LinuxCNC makes no blend arcs between helical arcs, not modelled). Before those fixes the model
-was up to 120 % long (helix lines at 0.002 mm: 25.6 s).
+Last run (17 Dec 2026, servo-period times; LinuxCNC's times repeat to the period between runs):
+
+    program              LinuxCNC s   model s before   error    model s now   error
+    contour-lines0.01       5.898        5.845         -0.90%      5.845      -0.90%
+    contour-lines0.002      5.913        5.858         -0.93%      5.858      -0.93%
+    contour-arcs0.01        6.029        5.920         -1.80%      5.948      -1.34%
+    helix3d-lines0.01      11.625       11.568         -0.49%     11.568      -0.49%
+    helix3d-lines0.002     11.635       11.575         -0.51%     11.575      -0.51%
+    helix3d-arcs0.01       15.232       12.000        -21.22%     15.226      -0.04%
+    curls-lines0.01         4.792        4.723         -1.44%      4.723      -1.44%
+    curls-lines0.002        4.804        4.741         -1.31%      4.741      -1.31%
+    curls-arcs0.01          5.247        5.217         -0.57%      5.247      +0.00%
+    wiggly-lines0.01        7.393        7.338         -0.75%      7.338      -0.75%
+    wiggly-lines0.002       7.438        7.377         -0.82%      7.377      -0.82%
+    wiggly-arcs0.01         8.064        7.880         -2.28%      7.910      -1.91%
+
+"before": the model without parabolic blends, which took the joints between helical arcs for blend arcs;
+LinuxCNC makes none there (tpCreateArcArcBlend: the joint's plane is not the arcs') and blends them
+parabolically, slowing to 4-15 mm/s at each joint.
 
 What works: all 12 programs run; LinuxCNC reports no errors; no samples are lost; the measured times
 repeat to the servo period between runs (the planner's time does not depend on the host's load).

@@ -21,23 +21,28 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before and 1/3 of the arc after the
   joint, where the corner turns the way an arc does its secant replaces its tangent (θ less φ_max / 4,
   length the half chord ``r sin(φ_max / 4)``), two arcs with θ < π/12 get none; then the line formulas
-  above. Not modelled: the projection onto the arcs and its tolerance check (blendArcArcPostProcess), the
-  refusal of non-coplanar (helical) arcs (tpCreateArcArcBlend). Taking all arc joints as kinks at
-  ``v · 0.1 / acc_scale``
-  instead predicted toolpath's ``--arcs`` programs 19-70 % slow.
+  above. Only if the plane of the joint's two tangents is the arc's plane (to 1e-6 rad): not next to a
+  helical arc (tpCreateArcArcBlend's coplanarity checks).
+- Where no blend arc is made, and wherever it is slower, tpChooseBestBlend takes the fastest of a tangent
+  joint at the kink velocity (both segments lose ARC_BLEND_KINK_RATIO of their acceleration) and a parabolic
+  blend (tpComputeBlendVelocity, valued at half its speed): both segments at half acceleration, the tool
+  near the blend speed ``min(sqrt(a L), 2 sqrt(a P / cos θ_acc))`` while the two overlap
+  (:mod:`toolpath.motion.linuxcnc_blend`).
+- Arcs: emccanon's limits (the plane axes' over the planar length, the helix axis' over the chord, spread
+  over the whole length); pmCircleActualMaxVel's tangential share of the segment's acceleration after its
+  kink and parabolic reductions.
 - Look-ahead: the backward "rising tide" pass over the whole run (LinuxCNC looks 50 segments ahead,
   ARC_BLEND_OPTIMIZATION_DEPTH; at the feeds and segment lengths toolpath writes that horizon does not bind),
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
-Not modelled (say so in a report): the arc blends' projection and coplanarity checks, parabolic blends,
-G5 splines (refused by the reader), the servo-period rounding of each segment (about half a period per
-stop).
+Not modelled (say so in a report): the arc blends' projection onto the arcs and its tolerance check
+(blendArcArcPostProcess), G5 splines (refused by the reader), the servo-period rounding of each segment
+(about half a period per stop).
 
 Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits, F2000) by
-benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.4 % (0.5-1.4 % fast); planar
-``--arcs`` programs within 2.4 %; the helix's helical ``--arcs`` 13.6 % fast (LinuxCNC's coplanarity
-checks in tpCreateArcArcBlend refuse blend arcs between helical arcs, and what it does at those joints
-instead, slowing to 6-18 mm/s, is not modelled).
+benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.5 % (0.5-1.5 % fast); planar
+``--arcs`` programs within 2 %; the helix's helical ``--arcs`` within 0.1 % (21 % fast before the
+parabolic blends were modelled).
 """
 
 from __future__ import annotations
@@ -46,17 +51,16 @@ import math
 
 import numpy as np
 
-from toolpath.motion import grbl, program as prog
+from toolpath.motion import grbl, linuxcnc_blend as lb, program as prog
 from toolpath.motion.machine import Machine
 
 MODEL = ("LinuxCNC 2.9 trajectory planner (documented rules): blend arcs within G64 P between lines, tangent "
          "joints, arc speed limits, 1.02 servo periods per segment; line-arc blends approximated")
 TP_MIN_SEGMENT_CYCLES = 1.02
-RATIO_TANGENTIAL = 0.5
-RATIO_NORMAL = math.sqrt(1 - RATIO_TANGENTIAL ** 2)
+RATIO_TANGENTIAL = lb.RATIO_TANGENTIAL
+RATIO_NORMAL = lb.RATIO_NORMAL
 KINK_RATIO = 0.1                 # [TRAJ] ARC_BLEND_KINK_RATIO default
 SHARP_CORNER = math.radians(2.0)
-TOLERANCE_RATIO = 0.25
 GAP_CYCLES = 4                   # [TRAJ] ARC_BLEND_GAP_CYCLES default
 
 
@@ -81,10 +85,18 @@ def _arc_geometry(s, e, c, plane, cw, turns):
         t[a0], t[a1] = -sign * vec[1] * abs(travel) * radius, sign * vec[0] * abs(travel) * radius
         t[lin] = h
         return t / np.linalg.norm(t)
+    def planar(t):
+        p = t.copy()
+        p[lin] = 0.0
+        return p / np.linalg.norm(p)
     normal = np.zeros(3)
     normal[lin] = 1.0                    # e_a0 x e_a1 for the plane's axis order: G2/G3 turn about it
-    return (length, tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300)), radius, (a0, a1),
-            abs(travel), normal * sign)
+    inward = np.zeros(3)
+    inward[a0], inward[a1] = -r0 / radius
+    t_in, t_out = tangent(r0 / radius), tangent(rt / max(math.hypot(*rt), 1e-300))
+    return {"length": length, "t_in": t_in, "t_out": t_out, "radius": radius, "axes": (a0, a1),
+            "sweep": abs(travel), "turn_axis": normal * sign, "p_in": planar(t_in), "p_out": planar(t_out),
+            "inward": inward, "planar_length": radius * abs(travel)}
 
 
 def _segments(moves: prog.Moves, machine: Machine) -> dict:
@@ -111,16 +123,29 @@ def _segments(moves: prog.Moves, machine: Machine) -> dict:
     a_max = machine.max_acceleration(u) if len(idx) else np.zeros(0)
     v_axes = machine.max_speed(u) if len(idx) else np.zeros(0)
     arc_rows = np.flatnonzero(is_arc[idx])
+    p_in, p_out, inward = t_in.copy(), t_out.copy(), np.zeros((len(idx), 3))
+    v_canon = v_axes.copy()
     for i in arc_rows:                              # arcs are few; each is one segment
         k = idx[i]
-        L[i], t_in[i], t_out[i], radius[i], axes, sweep[i], turn_axis[i] = _arc_geometry(
-            moves.start[k], moves.end[k], moves.centre[k], moves.plane[k], kind[k] == prog.CW, moves.turns[k])
-        a_max[i] = float(np.min(machine.amax[list(axes)]))
-        v_axes[i] = float(np.min(machine.vmax[list(axes)]))
+        a = _arc_geometry(moves.start[k], moves.end[k], moves.centre[k], moves.plane[k], kind[k] == prog.CW,
+                          moves.turns[k])
+        L[i], t_in[i], t_out[i], radius[i], sweep[i] = a["length"], a["t_in"], a["t_out"], a["radius"], a["sweep"]
+        turn_axis[i], p_in[i], p_out[i], inward[i] = a["turn_axis"], a["p_in"], a["p_out"], a["inward"]
+        # emccanon's ARC_FEED: the time the plane axes' limits need over the planar length, or the axes'
+        # own over the chord (a helix's third axis), whichever is longer, spread over the whole length;
+        # the plane's speed limit includes the normal acceleration's sqrt(0.866 a r) (v_canon)
+        plane = list(a["axes"])
+        a_plane, v_plane = float(np.min(machine.amax[plane])), float(np.min(machine.vmax[plane]))
+        chord = np.abs(moves.end[k] - moves.start[k])
+        v_radial = min(math.sqrt(RATIO_NORMAL * a_plane * a["radius"]), v_plane)
+        t_axes = float(np.max(chord / machine.vmax))
+        a_max[i] = a["length"] / max(float(np.max(chord / machine.amax)), a["planar_length"] / a_plane)
+        v_axes[i] = a["length"] / max(t_axes, a["planar_length"] / v_plane)
+        v_canon[i] = a["length"] / max(t_axes, a["planar_length"] / v_radial)
     return {"idx": idx, "arc": is_arc[idx], "length": L, "t_in": t_in, "t_out": t_out, "radius": radius,
-            "sweep": sweep, "turn_axis": turn_axis,
-            "a_max": a_max, "v_axes": v_axes, "rapid": kind[idx] == prog.RAPID, "tol": moves.blend[idx],
-            "stop_before": stop_before}
+            "sweep": sweep, "turn_axis": turn_axis, "p_in": p_in, "p_out": p_out, "inward": inward,
+            "a_max": a_max, "v_axes": v_axes, "v_canon": v_canon, "rapid": kind[idx] == prog.RAPID,
+            "tol": moves.blend[idx], "stop_before": stop_before}
 
 
 def simulate(moves: prog.Moves, machine: Machine) -> dict:
@@ -141,15 +166,11 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     inverse = moves.inverse[g["idx"]]
     cap = v_axes if machine.path_vmax is None else np.minimum(v_axes, machine.path_vmax)
     req = np.where(rapid, cap, np.where(inverse, feed * length, feed))
-    vmax = np.minimum(req, cap)
-    # arcs: normal acceleration limit and the tangential share left (pmCircleActualMaxVel)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v_arc = np.sqrt(RATIO_NORMAL * a_max * radius)
-        a_n = np.where(kind, vmax ** 2 / np.where(radius > 0, radius, 1.0), 0.0)
-        ratio = np.where(a_n > RATIO_NORMAL * a_max, RATIO_TANGENTIAL,
-                         np.sqrt(np.clip(1 - (a_n / a_max) ** 2, 0, 1)))
-    vmax = np.where(kind, np.minimum(vmax, v_arc), vmax)
-    acc = np.where(kind, a_max * np.maximum(ratio, RATIO_TANGENTIAL), a_max)
+    # emccanon's limit along the move (ini_maxvel; arcs: with the normal acceleration's share), the
+    # requested speed capped by it (reqvel), and the planner's clamp to one servo period (maxvel)
+    v_canon = np.minimum(g["v_canon"], cap)
+    reqvel = np.minimum(req, v_canon)
+    maxvel = np.minimum(v_canon, length / T)
 
     # Joints j (between segment j and j+1): stop, tangent, or blended.
     m = max(n - 1, 0)
@@ -161,8 +182,10 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     t1, t2 = t_out[:-1], t_in[1:]
     cosang = np.clip(np.einsum("ij,ij->i", t1, t2), -1, 1)
     stop |= cosang < -math.cos(SHARP_CORNER)                                   # reversal
-    # tpSetupTangent: acceleration the direction change needs at speed, against the axes' limits
-    v_join = np.minimum(np.minimum(vmax[:-1], req[:-1] * scale), np.minimum(vmax[1:], req[1:] * scale))
+    # tpSetupTangent: acceleration the direction change needs at speed (tcGetMaxTargetVel at the highest
+    # feed override), against the axes' limits
+    v_target = np.minimum(reqvel * scale, maxvel)
+    v_join = np.minimum(v_target[:-1], v_target[1:])
     a_inst = v_join / T + a_max[1:]
     acc_scale = np.max(np.abs(a_inst[:, None] * (t2 - t1)) / machine.amax[None, :], axis=1) if m else np.zeros(0)
     arc_joint = kind[:-1] | kind[1:]
@@ -170,72 +193,39 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     tangent = (acc_scale < KINK_RATIO) & ~stop
     with np.errstate(divide="ignore", invalid="ignore"):
         kink_vel = np.where(tangent, v_join, v_join * KINK_RATIO / np.where(acc_scale > 0, acc_scale, 1))
-    # tangent joints lower both segments' acceleration by the kink's share (tcSetKinkProperties)
-    reduce = np.where(tangent, acc_scale, 0.0)
-    acc = acc * (1 - np.concatenate([[0.0], reduce])) * (1 - np.concatenate([reduce, [0.0]]))
-    blend_ll = ~stop & ~tangent
+    try_arc = ~stop & ~tangent
 
-    # Blend arcs between lines (blendComputeParameters), all at once.
-    theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the lines
-    # Next to a G2/G3 arc (blendInit3FromArcArc / LineArc / ArcLine): at most 2/3 of the arc before the
-    # joint and 1/3 of the arc after it may be used, phi_max = min(that angle, theta); where the corner
-    # turns the way the arc does ("convex", arcConvexTest) the arc's secant over phi_max / 2 stands in for
-    # its tangent, so theta shrinks by phi_max / 4 and the usable length is the half chord
-    # r sin(phi_max / 4), else it is r phi_max. Between two arcs theta < pi/12 fails: no blend arc.
-    L1, L2 = 0.5 * length[:-1], 0.5 * length[1:]
-    arc_fail = np.zeros(m, dtype=bool)
-    if m and kind.any():
-        sweep, axis_turn = g["sweep"], g["turn_axis"]
-        corner = np.cross(t1, t2)
-        theta_tan = theta.copy()
-        for side, share, rows in ((0, 2.0 / 3.0, slice(None, -1)), (1, 1.0 / 3.0, slice(1, None))):
-            is_arc = kind[rows]
-            convex = is_arc & (np.einsum("ij,ij->i", corner, axis_turn[rows]) > 0)
-            phi_max = np.minimum(sweep[rows] * share, np.where(convex, theta_tan, np.pi / 2))
-            r = radius[rows]
-            theta = np.where(convex, np.minimum(theta, theta_tan - phi_max / 4), theta)
-            lim = np.where(convex, np.sin(phi_max / 4) * r, phi_max * r)
-            if side == 0:
-                L1 = np.where(is_arc, lim, L1)
-            else:
-                L2 = np.where(is_arc, lim, L2)
-        arc_fail = kind[:-1] & kind[1:] & (theta < np.pi / 12)
-        theta = np.clip(theta, 1e-9, np.pi / 2)
-    blend_ll &= ~arc_fail
-    phi = np.pi - 2 * theta
-    T1 = np.where(tol[:-1] > 0, np.where(np.isfinite(tol[:-1]), tol[:-1], 0.0), 0.0)
-    T2 = np.where(tol[1:] > 0, np.where(np.isfinite(tol[1:]), tol[1:], 0.0), 0.0)
-    T1 = np.where(T1 <= 0, TOLERANCE_RATIO * length[:-1], T1)
-    T2 = np.where(T2 <= 0, TOLERANCE_RATIO * length[1:], T2)
-    Tb = np.minimum.reduce([T1, T2, TOLERANCE_RATIO * length[:-1], TOLERANCE_RATIO * length[1:]]) if m else np.zeros(0)
-    a_b = np.minimum(a_max[:-1], a_max[1:])
-    a_nb = a_b * RATIO_NORMAL
+    # Blend arcs (blendComputeParameters), all at once; none next to a G2/G3 arc out of its plane.
+    theta = 0.5 * np.arccos(np.clip(-cosang, -1, 1))          # half the angle between the segments
+    arcs = lb.blend_arcs(g, length, theta, t1, t2, req, cap, scale, try_arc)
+    no_arc = try_arc & (arcs["fail"] | ~lb.coplanar(t1, t2, g))
+    blend_ll = try_arc & ~no_arc
+    # tpChooseBestBlend: the fastest of a parabolic blend (valued at half its speed), a tangent joint at
+    # the kink velocity and the blend arc (too short to hold its speed for 1.02 servo periods, it is slow).
+    perf_par = _parabolic_performance(g, length, reqvel, maxvel, scale)
     with np.errstate(divide="ignore", invalid="ignore"):
-        d_tol = np.cos(theta) * Tb / (1 - np.sin(theta))
-        d_geom = np.minimum.reduce([L1, L2, d_tol]) if m else np.zeros(0)
-        R_geom = np.tan(theta) * d_geom
-        v_goal = np.maximum(req[:-1], req[1:]) * scale
-        v_goal = np.minimum(v_goal, np.minimum(cap[:-1], cap[1:]))
-        v_plan = np.minimum(np.sqrt(a_nb * R_geom), v_goal)
-        a_par = 0.5 * a_b
-        v_tri = np.sqrt(2 * a_par * d_geom)
-        s_blend = np.minimum(v_tri, v_plan) / a_par * v_plan
-        R_blend = np.minimum(s_blend / phi, R_geom)
-        R_plan = np.maximum(v_plan ** 2 / a_nb, R_blend)
-        d_plan = np.where(blend_ll, R_plan / np.tan(theta), 0.0)
-    v_actual = np.minimum(v_plan, np.maximum(req[:-1], req[1:]))
-    arc_len = R_plan * phi
-    # tpChooseBestBlend / isArcBlendFaster: a blend arc too short to hold its speed for 1.02 servo periods
-    # loses to a tangent joint at the kink velocity (both segments then lose the kink's share of
-    # acceleration, ARC_BLEND_KINK_RATIO).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        arc_v = np.minimum(v_actual, arc_len / (T * TP_MIN_SEGMENT_CYCLES))
-    kinked = blend_ll & (kink_vel > arc_v)
-    blend_ll &= ~kinked
-    d_plan = np.where(blend_ll, d_plan, 0.0)
-    red = np.where(kinked, KINK_RATIO, 0.0)
-    acc = acc * (1 - np.concatenate([[0.0], red])) * (1 - np.concatenate([red, [0.0]]))
+        arc_v = np.where(blend_ll, np.minimum(arcs["v"], arcs["length"] / (T * TP_MIN_SEGMENT_CYCLES)), 0.0)
+    best = np.argmax(np.stack([perf_par, kink_vel, arc_v]), axis=0) if m else np.zeros(0, dtype=int)
+    parabolic = try_arc & (best == 0)
+    kinked = try_arc & (best == 1)                  # tangent, at the kink velocity
+    blend_ll &= best == 2
+    d_plan = np.where(blend_ll, arcs["d"], 0.0)
 
+    # Accelerations (tcGetTangentialMaxAccel): a tangent joint lowers both segments' by the kink's share
+    # (the larger of its two joints'), a parabolic blend halves them; an arc keeps the tangential share
+    # pmCircleActualMaxVel leaves it at maxvel, and its speed is held to sqrt(0.866 a r) of that.
+    share = np.where(tangent, acc_scale, np.where(kinked, KINK_RATIO, 0.0))
+    reduce = np.maximum(np.concatenate([[0.0], share]), np.concatenate([share, [0.0]]))
+    halved = np.concatenate([[False], parabolic]) | np.concatenate([parabolic, [False]])
+    overall = a_max * (1 - reduce) * np.where(halved, 0.5, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a_n = np.where(kind, maxvel ** 2 / np.where(radius > 0, radius, 1.0), 0.0)
+        cut = kind & (a_n > RATIO_NORMAL * overall)
+        ratio = np.where(kind, np.where(cut, RATIO_TANGENTIAL, np.sqrt(np.clip(1 - (a_n / overall) ** 2, 0, 1))),
+                         1.0)
+        maxvel = np.where(cut, np.sqrt(RATIO_NORMAL * overall * radius), maxvel)
+    acc = overall * ratio
+    vmax = np.minimum(reqvel, maxvel)
     # The path as LinuxCNC runs it: trimmed lines and blend arcs, in order.
     trim_start = np.concatenate([[0.0], d_plan])
     trim_end = np.concatenate([d_plan, [0.0]])
@@ -244,9 +234,26 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     # under ARC_BLEND_GAP_CYCLES servo periods, becomes the straight start of the blend arc (a line-arc
     # segment run at the arc's speed), not a segment of its own held to length / (1.02 T).
     with np.errstate(divide="ignore", invalid="ignore"):
-        consume = blend_ll & (seg_len[:-1] < GAP_CYCLES * T * v_plan) & ~kind[:-1]
+        consume = blend_ll & (seg_len[:-1] < GAP_CYCLES * T * arcs["v_plan"]) & ~kind[:-1]
     consumed = np.where(consume, seg_len[:-1], 0.0)
     seg_len[:-1] -= consumed
+    # Parabolic blends, at the speeds tpComputeBlendVelocity gives the finished segments: the first segment
+    # decelerates to v_b at d = v_b^2 / (2 a) before its end, then the tool holds about v_b while the first
+    # segment's last d and the next one's first d run together; a blend element of 2 d at v_b.
+    v_b = np.zeros(m)
+    if parabolic.any():
+        cos_theta = lb.accel_cos_theta(g, overall[1:], reqvel[1:])
+        v0, v1 = lb.parabolic_speeds(acc[:-1], acc[1:], seg_len[:-1], seg_len[1:], seg_len[:-1], seg_len[1:],
+                                     vmax[:-1], vmax[1:], tol[:-1], cos_theta)
+        v_b = np.where(parabolic, np.minimum(v0, v1), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d_par = np.where(parabolic, v_b ** 2 / (2 * acc[:-1]), 0.0)
+        d_par = np.minimum(d_par, 0.5 * np.minimum(seg_len[:-1], seg_len[1:]))
+        seg_len[:-1] -= d_par
+        seg_len[1:] -= d_par
+        seg_len = np.maximum(seg_len, 0.0)
+    else:
+        d_par = np.zeros(m)
     L = np.empty(n + m)
     V = np.empty(n + m)
     A = np.empty(n + m)
@@ -255,17 +262,17 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     line_out = np.empty(n + m, dtype=np.int64)
     L[0::2], V[0::2], A[0::2], P[0::2], C[0::2], line_out[0::2] = seg_len, vmax, acc, req, cap, line_no
     if m:
-        L[1::2] = np.where(blend_ll, arc_len + consumed, 0.0)
-        V[1::2] = np.where(blend_ll, v_actual, np.inf)
-        A[1::2] = np.where(blend_ll, a_b * RATIO_TANGENTIAL, np.inf)
-        P[1::2] = np.where(blend_ll, v_actual, np.inf)
+        L[1::2] = np.where(blend_ll, arcs["length"] + consumed, 2 * d_par)
+        V[1::2] = np.where(blend_ll, arcs["v"], np.where(parabolic, v_b, np.inf))
+        A[1::2] = np.where(blend_ll, arcs["a_b"] * RATIO_TANGENTIAL, np.where(parabolic, acc[:-1], np.inf))
+        P[1::2] = np.where(blend_ll, arcs["v"], np.where(parabolic, v_b, np.inf))
         C[1::2] = np.inf
         line_out[1::2] = line_no[1:]
     rapid_all = np.repeat(rapid, 2)[: n + m]
     # joint limits after each element: between a line and its blend arc the path is tangent
     jlim = np.full(n + m, np.inf)
     if m:
-        jlim[0:-1:2] = np.where(blend_ll, np.inf, np.where(stop, 0.0, kink_vel))
+        jlim[0:-1:2] = np.where(blend_ll, np.inf, np.where(stop, 0.0, np.where(parabolic, v_b, kink_vel)))
     jlim[-1] = 0.0
     keep = L > 1e-12
     if not keep.any():
@@ -299,6 +306,26 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
     ideal = float(np.sum(length / np.where(rapid, cap, req))) + dwell
     return {"blocks": blocks, "time": t, "entry": entry, "exit": exit_, "peak": peak, "binds": binds,
             "dwell": dwell, "ideal": ideal}
+
+
+def _parabolic_performance(g: dict, length, reqvel, maxvel, scale) -> np.ndarray:
+    """What tpChooseBestBlend credits a parabolic blend with at each joint, as it plans: half of
+    sin(theta) times the mean of the two blend speeds (estimateParabolicBlendPerformance).
+
+    As it plans, both segments have just lost the kink's share of acceleration (tpSetupTangent), the default
+    G64 term condition halves it, an arc not yet finalized keeps the tangential share 0.5, and the
+    triangle speeds are over half of each segment (either may still be cut short)."""
+    kind = g["arc"]
+    if len(kind) < 2:
+        return np.zeros(0)
+    overall = g["a_max"] * (1 - KINK_RATIO) * 0.5
+    acc = overall * np.where(kind, RATIO_TANGENTIAL, 1.0)
+    target = np.minimum(reqvel * scale, maxvel)
+    cos_theta = lb.accel_cos_theta(g, overall[1:], reqvel[1:])
+    v0, v1 = lb.parabolic_speeds(acc[:-1], acc[1:], 0.5 * length[:-1], 0.5 * length[1:], length[:-1],
+                                 length[1:], target[:-1], target[1:], g["tol"][:-1], cos_theta)
+    sin_theta = np.sqrt(np.clip(1 - cos_theta ** 2, 0.0, 1.0))
+    return 0.5 * sin_theta * 0.5 * (v0 + v1)
 
 
 def _fold_min(jlim, keep):
