@@ -3,7 +3,7 @@
     python benchmarks/linuxcnc_time.py [--quick] [--only NAME] [--keep]
 
 Writes toolpath's own linuxcnc programs (``--dialect linuxcnc --feed 2000``: G1 lines at tolerance 0.01 and
-0.002 mm, and ``--arcs`` at 0.01) for the shipped contour (closed) and helix and for the curls and wiggly
+0.002 mm, ``--arcs`` and ``--splines`` (G5; not for the helix) at 0.01) for the shipped contour (closed) and helix and for the curls and wiggly
 contour of benchmarks/grbl_time.py, predicts each with ``toolpath.motion.predict(text,
 load_machine("linuxcnc"))`` and runs them all in one headless LinuxCNC session (linuxcnc-uspace, the
 ``linuxcnc`` launcher) whose INI is written here with the limits of the sample configuration
@@ -45,12 +45,19 @@ Last run (17 Dec 2026, servo-period times; LinuxCNC's times repeat to the period
     wiggly-lines0.01        7.393        7.338         -0.75%      7.338      -0.75%
     wiggly-lines0.002       7.438        7.377         -0.82%      7.377      -0.82%
     wiggly-arcs0.01         8.064        7.880         -2.28%      7.910      -1.91%
+    contour-splines0.01     5.938        (refused)                 5.945      +0.12%
+    curls-splines0.01       5.164        (refused)                 5.062      -1.98%
+    wiggly-splines0.01      7.761        (refused)                 7.610      -1.95%
 
 "before": the model without parabolic blends, which took the joints between helical arcs for blend arcs;
 LinuxCNC makes none there (tpCreateArcArcBlend: the joint's plane is not the arcs') and blends them
 parabolically, slowing to 4-15 mm/s at each joint.
 
-What works: all 12 programs run; LinuxCNC reports no errors; no samples are lost; the measured times
+The G5 programs run at 1.11-1.32 x L/F here (curls 1.32 x; the issue's 2.1 x was measured on an older
+program). Under a heavy host load milltask has exited mid-session (the display program then stops and says
+so, and what was sampled is still measured): run one shape at a time (``--only``) then.
+
+What works: all 15 programs run; LinuxCNC reports no errors; no samples are lost; the measured times
 repeat to the servo period between runs (the planner's time does not depend on the host's load).
 """
 
@@ -344,12 +351,14 @@ def main() -> None:
             np.savetxt(path, pts, delimiter=",", header="x,y", comments="", fmt="%.4f")
             shapes[name] = (path, [])
     variants = {"lines0.01": ["--tolerance", "0.01"], "lines0.002": ["--tolerance", "0.002"],
-                "arcs0.01": ["--arcs", "--tolerance", "0.01"]}
+                "arcs0.01": ["--arcs", "--tolerance", "0.01"], "splines0.01": ["--splines", "--tolerance", "0.01"]}
     jobs, predicted = [], {}
     for sname, (csv, opts) in shapes.items():
         if args.only and args.only != sname:
             continue
         for vname, vopts in variants.items():
+            if vname.startswith("splines") and sname == "helix3d":
+                continue                        # G5 moves in the XY plane only
             name = f"{sname}-{vname}"
             out = os.path.join(folder, f"{name}.ngc")
             text = toolpath_program(csv, out, [*opts, *vopts, "--feed", FEED])

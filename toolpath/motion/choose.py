@@ -10,8 +10,11 @@ and looks ahead differently. Measuring beats guessing, and the model is cheap ne
 
 The candidates: the user's mode (``--arcs``/``--splines``) or, when none is given, G1 lines and G2/G3
 arcs; chord tolerances E, E/2 and E/5 of the user's E (never above it, so every candidate keeps the
-tolerance the header states). G5 splines are timed only where the model can read them (it cannot: they
-are written when asked for, and their time is then not predicted).
+tolerance the header states). G5 splines are candidates only when asked for (``--splines``): they are timed
+as the controller runs them (LinuxCNC: biarcs; Marlin: lines planned by the curve's parameter, see
+:mod:`toolpath.motion.splines`), and a machine that cannot run them (Grbl) gets no prediction. They are not
+tried otherwise: LinuxCNC runs them slower than lines (measured), and Marlin's pieces stray up to 0.1 mm
+from the curve, beyond a certified tolerance.
 """
 
 from __future__ import annotations
@@ -37,8 +40,8 @@ def fastest(render, settings, machine, source: str = "<input>") -> tuple[str, di
     """(program text, motion report) of the fastest candidate; ``render(settings) -> text``.
 
     The report is :func:`toolpath.motion.predict`'s for the chosen program, with ``choice``: the mode
-    and tolerance chosen and every candidate's predicted time. When no candidate can be timed (G5
-    splines), the first candidate's program is returned with no report."""
+    and tolerance chosen and every candidate's predicted time. When no candidate can be timed (G5 on a
+    machine without it), the first candidate's program is returned with no report."""
     from toolpath.motion import predict
     timed = []
     first = None
@@ -48,7 +51,7 @@ def fastest(render, settings, machine, source: str = "<input>") -> tuple[str, di
             first = text
         try:
             report = predict(text, machine, source)
-        except (InputError, UsageError):        # a program the model cannot read (G5)
+        except (InputError, UsageError):        # a program the machine cannot run (G5 on Grbl)
             continue
         timed.append((report["time"], s, text, report))
     if not timed:

@@ -1,7 +1,8 @@
 """The predicted cycle time of a G-code program on a machine: the report's ``motion`` key.
 
-``predict(program_text, machine)`` reads the program (:mod:`toolpath.motion.program`), runs the model of
-the machine's controller and sums up:
+``predict(program_text, machine)`` reads the program (:mod:`toolpath.motion.program`), turns G5 splines
+into the moves the controller makes of them (:mod:`toolpath.motion.splines`), runs the model of the
+machine's controller and sums up:
 
 - ``time``: predicted cycle time (s), motion and dwells; ``ideal_time``: the same program at its
   programmed feeds with no acceleration (L/F; rapids at the machine's rapid rate; dwells as dwelt);
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolpath.motion import grbl
+from toolpath.motion import grbl, splines
 from toolpath.motion.machine import Machine
 from toolpath.motion.program import read_program
 
@@ -53,7 +54,7 @@ def predict(program_text: str, machine: Machine, source: str = "<input>") -> dic
     >>> round(r["time"], 3), round(r["ideal_time"], 3)     # 5 mm/s, 10 mm/s^2: 0.5 s ramps each end
     (2.5, 2.0)
     """
-    moves = read_program(program_text, source)
+    moves = splines.expand(read_program(program_text, source), machine.controller)
     if machine.controller == "linuxcnc":
         from toolpath.motion import linuxcnc
         sim = linuxcnc.simulate(moves, machine)
@@ -91,8 +92,15 @@ def summarize(sim: dict, machine: Machine, model: str) -> dict:
                            "lines": _ranges(b["line"][sel])}
     if dwell > 0:
         binds["dwell"] = {"time": dwell, "blocks": 0, "lines": []}
-    over = feed_blocks & (b["programmed"] > b["rapid_rate"] * (1 + 1e-9))
+    scaled = b["scale"] != 1.0 if "scale" in b else np.zeros(m, dtype=bool)
+    over = feed_blocks & (b["programmed"] > b["rapid_rate"] * (1 + 1e-9)) & ~scaled
     warnings = []
+    if scaled.any():
+        where = _ranges(b["line"][scaled], 3)
+        lines = ", ".join(f"{a}" if a == z else f"{a}-{z}" for a, z in where)
+        warnings.append(f"Marlin plans a G5's pieces by the curve's parameter, not their length (lines {lines}): "
+                        f"the tool runs at {peaks[scaled].min() * 60:.0f}-{peaks[scaled].max() * 60:.0f} "
+                        "mm/min there, not at the programmed feed")
     over_feed = {"count": int(over.sum())}
     if over.any():
         worst = int(np.argmax(np.where(over, b["programmed"] / b["rapid_rate"], 0)))

@@ -132,7 +132,8 @@ def expand(moves: prog.Moves, machine: Machine):
     dwell_before = np.zeros(total)
     dwell_before[first] = dwell_move
     return {"targets": targets, "feed": np.repeat(feed, counts), "inverse": np.repeat(inverse, counts),
-            "brk": brk, "line": np.repeat(moves.line[motion], counts), "dwell_before": dwell_before,
+            "hint": np.repeat(moves.hint[motion], counts), "brk": brk, "line": np.repeat(moves.line[motion], counts),
+            "dwell_before": dwell_before,
             "end_dwell": end_dwell, "syncs": int(waits.sum())}
 
 
@@ -177,20 +178,36 @@ def blocks(moves: prog.Moves, machine: Machine) -> dict:
         # A profile's block rate (not Grbl's own: a link or a slower controller): a block lasts at least
         # 1 / block_rate, which caps its speed at length * block_rate (the buffer would run dry otherwise).
         nominal = np.minimum(nominal, np.maximum(length * machine.block_rate, MINIMUM_FEED_RATE))
+    # A block planned as ``hint`` mm long (Marlin's G5 pieces, see toolpath.motion.splines): the planner
+    # works in that block's own scale s = hint / length. Speeds there are s times the tool's: the feed F
+    # asks F / s of the tool, the axes' rates allow s times theirs, the set acceleration (the profile's
+    # path acceleration, else its largest axis') holds in that scale and the axes' limits in the tool's.
+    # Kept here in the tool's units; simulate plans in the blocks' own.
+    hint = ex["hint"][keep]
+    scale = np.where(hint > 0, hint / np.where(length > 0, length, 1.0), 1.0)
+    hinted = hint > 0
+    if hinted.any():
+        programmed = np.where(hinted, programmed / scale, programmed)
+        nominal = np.where(hinted, np.maximum(np.minimum(programmed, rapid_rate), MINIMUM_FEED_RATE / scale),
+                           nominal)
+        a_set = machine.path_amax if machine.path_amax else float(np.max(machine.amax))
+        accel = np.where(hinted, np.minimum(a_set / scale, accel), accel)
     if len(keep):
         brk[0] = True
-    return {"length": length, "unit": unit, "accel": accel, "rapid_rate": rapid_rate,
+    return {"length": length, "unit": unit, "accel": accel, "rapid_rate": rapid_rate, "scale": scale,
             "programmed": programmed, "nominal": nominal, "rapid": rapid, "brk": brk,
             "line": ex["line"][keep], "dwell_before": dwell_before, "end_dwell": float(end_dwell),
             "syncs": ex["syncs"]}
 
 
-def junction_speed_sqr(unit, machine: Machine) -> np.ndarray:
+def junction_speed_sqr(unit, machine: Machine, accel_cap=None) -> np.ndarray:
     """Grbl's maximum junction speed² (mm²/s²) between consecutive unit directions (m, 3); entry k is the
     junction into block k (entry 0 is 0: nothing before it).
 
     ``v² = a_j δ s / (1 - s)``, ``s = sin(θ/2) = sqrt((1 - cos θ) / 2)``, ``cos θ = -u_prev · u``
-    (θ = π: straight on, no limit; θ = 0: a full reversal, MINIMUM_JUNCTION_SPEED).
+    (θ = π: straight on, no limit; θ = 0: a full reversal, MINIMUM_JUNCTION_SPEED). ``accel_cap`` (m,):
+    a_j at most the entered block's acceleration there (Marlin's limit_value_by_axis_maximum of the
+    block's acceleration; inf: none).
     """
     m = len(unit)
     out = np.zeros(m)
@@ -202,6 +219,8 @@ def junction_speed_sqr(unit, machine: Machine) -> np.ndarray:
     norm = np.linalg.norm(ju, axis=1)
     ju = ju / np.where(norm > 0, norm, 1.0)[:, None]
     a_j = machine.max_acceleration(ju)
+    if accel_cap is not None:
+        a_j = np.minimum(a_j, accel_cap[1:])
     s = np.sqrt(np.clip(0.5 * (1.0 - cos_theta), 0.0, 1.0))
     delta = machine.junction_deviation if machine.junction_deviation is not None else 0.0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -235,7 +254,7 @@ def _plan(b: dict, lookahead: int | None = LOOKAHEAD):
     m = len(b["length"])
     c = 2.0 * b["accel"] * b["length"]
     nominal = b["nominal"]
-    jmax = junction_speed_sqr(b["unit"], b["_machine"])
+    jmax = junction_speed_sqr(b["unit"], b["_machine"], b.get("jcap"))
     prev_nom = np.concatenate([[0.0], nominal[:-1]])
     max_entry = np.minimum(np.minimum(nominal, prev_nom) ** 2, jmax)
     max_entry[b["brk"]] = 0.0
@@ -307,18 +326,26 @@ def simulate(moves: prog.Moves, machine: Machine) -> dict:
         return {"blocks": b, "time": np.zeros(0), "entry": np.zeros(0), "exit": np.zeros(0),
                 "peak": np.zeros(0), "binds": np.zeros(0, dtype="<U16"),
                 "dwell": float(b["dwell_before"].sum() + b["end_dwell"])}
-    entry2, exit2, _ = _plan(b, LOOKAHEAD)
+    s = b["scale"]
+    own = b if np.all(s == 1.0) else dict(b, length=b["length"] * s, nominal=b["nominal"] * s,
+                                          accel=b["accel"] * s, jcap=np.where(s != 1.0, b["accel"] * s, np.inf))
+    entry2, exit2, _ = _plan(own, LOOKAHEAD)
     entry, exit_ = np.sqrt(entry2), np.sqrt(exit2)
-    t, peak = trapezoid(b["length"], entry, exit_, b["nominal"], b["accel"])
+    t, peak = trapezoid(own["length"], entry, exit_, own["nominal"], own["accel"])
     # What bound each block: it reached its programmed feed; an axis's max rate capped it; or it never
     # got there: because of the buffer's short view ahead (with the whole run in view it would be faster),
     # a stop (run start or end), or the junction limits and acceleration.
-    full_entry2, full_exit2, _ = _plan(b, None)
-    t_full, _ = trapezoid(b["length"], np.sqrt(full_entry2), np.sqrt(full_exit2), b["nominal"], b["accel"])
-    reached = peak >= b["nominal"] * (1 - 1e-9)
+    full_entry2, full_exit2, _ = _plan(own, None)
+    t_full, _ = trapezoid(own["length"], np.sqrt(full_entry2), np.sqrt(full_exit2), own["nominal"], own["accel"])
+    reached = peak >= own["nominal"] * (1 - 1e-9)
+    entry, exit_, peak = entry / s, exit_ / s, peak / s          # the tool's speeds
     axis_capped = b["programmed"] > b["rapid_rate"] * (1 + 1e-9)
     binds = np.where(reached, np.where(axis_capped & ~b["rapid"], "machine_velocity", "feed"),
                      np.where(t > t_full * (1 + 1e-6), "lookahead", "acceleration"))
     binds = np.where(reached & b["rapid"], "rapid", binds)
-    return {"blocks": b, "time": t, "entry": entry, "exit": exit_, "peak": peak, "binds": binds,
-            "dwell": float(b["dwell_before"].sum() + b["end_dwell"])}
+    out = {"blocks": b, "time": t, "entry": entry, "exit": exit_, "peak": peak, "binds": binds,
+           "dwell": float(b["dwell_before"].sum() + b["end_dwell"])}
+    if np.any(s != 1.0):        # the ideal time at the feeds as programmed, not as Marlin takes a G5's
+        out["ideal"] = float(np.sum(b["length"] / np.where(b["rapid"], b["rapid_rate"], b["programmed"] * s))
+                             + out["dwell"])
+    return out

@@ -36,13 +36,13 @@ What is modelled (tp.c, blendmath.c, tc.c of LinuxCNC 2.9):
   then trapezoids per segment. G61/G61.1, G4, M words, rapids next to feed moves: the machine stops.
 
 Not modelled (say so in a report): the arc blends' projection onto the arcs and its tolerance check
-(blendArcArcPostProcess), G5 splines (refused by the reader), the servo-period rounding of each segment
-(about half a period per stop).
+(blendArcArcPostProcess), the servo-period rounding of each segment (about half a period per stop). G5
+splines arrive here as the biarcs LinuxCNC makes of them (:mod:`toolpath.motion.splines`).
 
 Measured against LinuxCNC 2.9's own planner (headless, sim/axis/axis_mm.ini's limits, F2000) by
 benchmarks/linuxcnc_time.py: G1 programs at 0.01 and 0.002 mm within 1.5 % (0.5-1.5 % fast); planar
 ``--arcs`` programs within 2 %; the helix's helical ``--arcs`` within 0.1 % (21 % fast before the
-parabolic blends were modelled).
+parabolic blends were modelled); ``--splines`` (G5) programs within 2 %.
 """
 
 from __future__ import annotations

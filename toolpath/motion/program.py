@@ -1,14 +1,16 @@
 """The motion of any G-code program, as a list of moves a planner model can run.
 
 Understood: G0 (rapid), G1, G2/G3 arcs (centre I/J/K in G91.1 offsets or G90.1 absolute, or radius R) in the
-plane G17/G18/G19, helical arcs, G4 P dwells (seconds), G20/G21 units (everything is converted to mm),
+plane G17/G18/G19, helical arcs, G5 cubic splines (XY plane, I J the first control point from the start,
+P Q the second from the end; I J left out after a G5 mirror its P Q, as LinuxCNC does), G4 P dwells
+(seconds), G20/G21 units (everything is converted to mm),
 G90/G91, G93/G94 feed modes, G61/G61.1/G64 [P Q] path modes, modal motion (axis words alone), N numbers,
 ``( )`` and ``;`` comments, ``%``, block delete ``/``, and the M words M0-M9 and M30 (those that switch the
 spindle, coolant or pause make every controller we model wait for the machine to stop). Work offsets
 (G54-G59) are taken as one common origin: what is timed is distance, and offsets do not change it.
 
 Refused with an :class:`InputError` naming the line (a time for them would be a guess): G28/G30 (the machine
-goes to a stored position), G53, G92 offsets, G5 splines, canned cycles, G95 feed per revolution, G33, probing,
+goes to a stored position), G53, G92 offsets, G5.1/G5.2 splines, canned cycles, G95 feed per revolution, G33, probing,
 parameters and expressions, rotary axes (A/B/C) and extruders (E).
 """
 
@@ -22,15 +24,16 @@ import numpy as np
 from toolpath.errors import InputError
 from toolpath.io.gcodein import read_words, strip_comments
 
-RAPID, LINE, CW, CCW, DWELL, SYNC = 0, 1, 2, 3, 4, 5
-KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop"}
+RAPID, LINE, CW, CCW, DWELL, SYNC, SPLINE = 0, 1, 2, 3, 4, 5, 6
+KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop",
+              SPLINE: "spline"}
 MM_PER_INCH = 25.4
 
 _HARMLESS_G = {17, 18, 19, 20, 21, 40, 49, 54, 55, 56, 57, 58, 59, 59.1, 59.2, 59.3, 61, 61.1, 64, 80, 90,
                91, 90.1, 91.1, 93, 94, 43.1, 97, 98, 99, 8, 7}
 _REFUSED_G = {28: "G28 (go to a stored position)", 28.1: "G28.1", 30: "G30 (go to a stored position)",
               30.1: "G30.1", 53: "G53 (machine coordinates)", 92: "G92 (coordinate offset)",
-              92.1: "G92.1", 92.2: "G92.2", 92.3: "G92.3", 10: "G10 (offsets)", 5: "G5 cubic splines",
+              92.1: "G92.1", 92.2: "G92.2", 92.3: "G92.3", 10: "G10 (offsets)",
               5.1: "G5.1 quadratic splines", 5.2: "G5.2 NURBS blocks", 2.5: "G2.5", 33: "G33 (threading)",
               33.1: "G33.1 (tapping)", 38.2: "G38.2 (probing)", 38.3: "G38.3 (probing)",
               38.4: "G38.4 (probing)", 38.5: "G38.5 (probing)", 95: "G95 (feed per revolution)",
@@ -52,6 +55,9 @@ class Moves:
     turns (LinuxCNC's P word; 0 otherwise). ``feed`` (n,) in mm/min, or in 1/min when ``inverse`` (G93).
     ``dwell`` (n,) seconds. ``blend`` (n,) the G64 P tolerance in force (mm; 0 = G61 exact path,
     -1 = G61.1 exact stop, inf = G64 without P). ``line`` (n,) the 1-based line number.
+    ``control`` (n, 4): a SPLINE's two control points (x1, y1, x2, y2; zeros otherwise). ``hint`` (n,):
+    the length a controller's planner takes a move to have instead of its own (Marlin's G5 pieces: see
+    :mod:`toolpath.motion.splines`); 0 = its own.
     """
 
     kind: np.ndarray
@@ -65,6 +71,8 @@ class Moves:
     dwell: np.ndarray
     blend: np.ndarray
     line: np.ndarray
+    control: np.ndarray
+    hint: np.ndarray
     source: str = "<input>"
 
     def __len__(self) -> int:
@@ -92,6 +100,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
     feed = None                     # mm/min (G94) or 1/min (G93), as programmed in the current units
     inverse = False
     blend = math.inf
+    mirror = None                   # after a G5: the next G5's first control point if it gives no I J
     rows: list[tuple] = []
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = strip_comments(raw, source, lineno)
@@ -113,10 +122,12 @@ def read_program(text: str, source: str = "<input>") -> Moves:
         new_motion, dwell_here = None, False
         for g in gs:
             g = int(g) if g == int(g) else g
-            if g in (0, 1, 2, 3):
-                if new_motion is not None and new_motion != g:
-                    raise InputError(f"G{new_motion} and G{g} on one line contradict each other", source, lineno)
-                new_motion = g
+            if g in (0, 1, 2, 3, 5):
+                code = SPLINE if g == 5 else g
+                if new_motion is not None and new_motion != code:
+                    raise InputError(f"two motion modes (G{g} and another) on one line contradict each other",
+                                     source, lineno)
+                new_motion = code
             elif g == 4:
                 dwell_here = True
             elif g in (20, 21):
@@ -161,15 +172,16 @@ def read_program(text: str, source: str = "<input>") -> Moves:
                 raise InputError(f"F{seen['F']:g}: a feed must be more than zero", source, lineno)
             feed = seen["F"]
         if any(m in _SYNC_M for m in ms):
-            rows.append((SYNC, pos, pos, None, plane, 0, 0.0, False, 0.0, blend, lineno))
+            rows.append((SYNC, pos, pos, None, plane, 0, 0.0, False, 0.0, blend, lineno, None))
         if dwell_here:
             if "P" not in seen or seen["P"] < 0:
                 raise InputError("G4 needs P (dwell seconds, zero or more)", source, lineno)
-            rows.append((DWELL, pos, pos, None, plane, 0, 0.0, False, seen["P"], blend, lineno))
+            rows.append((DWELL, pos, pos, None, plane, 0, 0.0, False, seen["P"], blend, lineno, None))
         if new_motion is not None:
             motion = new_motion
         axes = [k for k, a in enumerate("XYZ") if a in seen]
-        if axes and not dwell_here:
+        spline_words = motion == SPLINE and any(k in seen for k in "IJPQ")
+        if (axes or spline_words) and not dwell_here:
             if motion is None:
                 raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
             target = list(pos)
@@ -183,13 +195,18 @@ def read_program(text: str, source: str = "<input>") -> Moves:
                 f = feed if inverse else feed * scale
             else:
                 f = 0.0
-            centre, turns = None, 0
+            centre, turns, control = None, 0, None
             if motion in (CW, CCW):
                 centre, turns = _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source,
                                             lineno)
-            if motion in (CW, CCW) or target != pos:
+            elif motion == SPLINE:
+                control = _spline_controls(pos, target, seen, plane, scale, mirror, source, lineno)
+                mirror = (-seen["P"] * scale, -seen["Q"] * scale)
+            if motion in (CW, CCW, SPLINE) or target != pos:
                 rows.append((motion, pos, target, centre, plane, turns, f, inverse and motion != RAPID, 0.0,
-                             blend, lineno))
+                             blend, lineno, control))
+            if motion != SPLINE:
+                mirror = None
             pos = target
             if inverse:
                 feed = None          # G93: F is for this block only
@@ -246,6 +263,28 @@ def _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source, l
     return centre, turns
 
 
+def _spline_controls(pos, target, seen, plane, scale, mirror, source, lineno):
+    """A G5's control points (x1, y1, x2, y2) in mm, by LinuxCNC's rules (interp_convert.cc
+    convert_spline): XY plane only, no Z move, I J both or neither (neither: the previous G5's -P -Q),
+    P Q both."""
+    if plane != 17:
+        raise InputError("G5 splines must be in the XY plane (G17)", source, lineno)
+    if "Z" in seen:
+        raise InputError("a G5 spline may not have a Z word (it moves in the XY plane)", source, lineno)
+    if ("I" in seen) != ("J" in seen):
+        raise InputError("G5 needs both I and J, or neither", source, lineno)
+    if "I" in seen:
+        first = (seen["I"] * scale, seen["J"] * scale)
+    elif mirror is not None:
+        first = mirror
+    else:
+        raise InputError("G5 needs I and J (the first control point) unless it follows another G5", source,
+                         lineno)
+    if "P" not in seen or "Q" not in seen:
+        raise InputError("G5 needs both P and Q (the second control point)", source, lineno)
+    return (pos[0] + first[0], pos[1] + first[1], target[0] + seen["P"] * scale, target[1] + seen["Q"] * scale)
+
+
 def _pack(rows: list[tuple], source: str) -> Moves:
     n = len(rows)
     kind = np.array([r[0] for r in rows], dtype=np.int8)
@@ -259,4 +298,7 @@ def _pack(rows: list[tuple], source: str) -> Moves:
                  inverse=np.array([r[7] for r in rows], dtype=bool),
                  dwell=np.array([r[8] for r in rows], dtype=float),
                  blend=np.array([r[9] for r in rows], dtype=float),
-                 line=np.array([r[10] for r in rows], dtype=np.int64), source=source)
+                 line=np.array([r[10] for r in rows], dtype=np.int64),
+                 control=np.array([r[11] if r[11] is not None else (0.0,) * 4 for r in rows],
+                                  dtype=float).reshape(n, 4),
+                 hint=np.zeros(n), source=source)
