@@ -3,12 +3,13 @@
     python benchmarks/linuxcnc_time.py [--quick] [--only NAME] [--keep]
 
 Writes toolpath's own linuxcnc programs (``--dialect linuxcnc --feed 2000``: G1 lines at tolerance 0.01 and
-0.002 mm, ``--arcs`` and ``--splines`` (G5; not for the helix) at 0.01) for the shipped contour (closed)
-and helix and for the curls and wiggly contour of benchmarks/grbl_time.py, predicts each with
-``toolpath.motion.predict(text, load_machine("linuxcnc"))`` and runs them all in one headless LinuxCNC
-session (linuxcnc-uspace, the ``linuxcnc`` launcher) whose INI is written here with the limits of the
-sample configuration sim/axis/axis_mm.ini, i.e. of ``--machine linuxcnc`` (checked: the INI is read back with ``load_machine``
-and must equal the factory profile). Prints program, blocks, measured s, predicted s and error %.
+0.002 mm, ``--arcs`` and ``--splines`` (G5; not for the helix) at 0.01) for the shipped contour (closed) and
+helix and for the curls and wiggly contour of benchmarks/grbl_time.py, predicts each with
+``toolpath.motion.predict(text, load_machine("linuxcnc"))`` and runs them all in one headless LinuxCNC session
+(linuxcnc-uspace, the ``linuxcnc`` launcher) whose INI is written here with the limits of the sample
+configuration sim/axis/axis_mm.ini, i.e. of ``--machine linuxcnc`` (checked: the INI is read back with
+``load_machine`` and must equal the factory profile). Prints program, blocks, measured s, predicted s and
+error %.
 
 How it measures: the INI's DISPLAY is this file again (``--display``, run by the system /usr/bin/python3,
 which has the ``linuxcnc`` and ``hal`` modules). The display program resets E-stop, turns the machine on,
