@@ -3,29 +3,37 @@ limits: durations, their ratio, compute times, their ratio, and whether each res
 when checked densely.
 
     pip install 'toolpath[bench]'            # toppra
-    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid 4] [--per-segment K]
+    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid 1,4] [--per-segment K]
 
 The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in 2D, split at no
 corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
-``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still shrinks as the
-grid is refined), ours ``--per-segment`` intervals. Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s²,
-no path feed limit beyond the axes'. Times are CPU seconds of this process (``time.process_time``, all
-its threads: on a shared machine wall time mostly measures the others). "violation" is the largest
-ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid interval of each (TOPP-RA's derivatives
-from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the same from
-finite differences of positions at 1 kHz.
+``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still changes as the
+grid is refined), ours ``--per-segment`` intervals (default 24) and, "matched", the coarsest grid of
+:data:`LADDER` whose duration is within 1 % of TOPP-RA's or shorter (the issue's criterion: as short a
+motion, computed how much faster). Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s², no path feed limit
+beyond the axes'. Times are CPU seconds of this process (``time.process_time``, all its threads: on a
+shared machine wall time mostly measures the others); ours the best of ``--repeat`` runs. "violation"
+is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid interval of each (TOPP-RA's
+derivatives from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the
+same from finite differences of positions at 1 kHz.
 
-Measured at 10^4 waypoints (2 cores shared with other jobs, so CPU times vary by up to 2x from run to
-run; 24 intervals per segment; TOPP-RA 0.6.10, seidel solver):
+Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, so
+CPU times vary by up to 1.5x between runs; TOPP-RA 0.6.10, seidel solver):
 
-    TOPP-RA grid/segment      1       2       4       8
-    duration ratio          0.724   0.780   0.915   0.974     (ours / TOPP-RA)
-    CPU speed-up            7.9x    18x     39x     70x
-    TOPP-RA violation       1.74    2.35    2.33    2.21      (ours: 1.0000 everywhere)
+    TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio   CPU toppra  CPU ours  speed-up  violation toppra / ours
+         1         741.77       24      536.65   0.7235    0.525 s    0.083 s     6.3x     1.736 / 1.0000
+         1         741.77        2      683.94   0.9220    0.525 s    0.0105 s   49.9x     1.736 / 1.0000
+         4         586.76       24      536.65   0.9146    1.728 s    0.083 s    20.9x     2.335 / 1.0000
+         4         586.76        6      568.80   0.9694    1.728 s    0.0158 s  109.7x     2.335 / 1.0000
 
-At 16, 32 and 64 points per segment (100 and 1000 waypoints in 2D, 300 in 3D) TOPP-RA's duration is
-within 0.5 % of ours (ratio 0.993–1.005), at about 45x to 350x our CPU time.
+At one point per segment TOPP-RA's motion is both longer and over the limits (1.74x): its grid misses
+what happens between waypoints. Our cost is in the C passes (48 of 49 ms at 24 intervals per segment:
+the Python around them is 1 ms), about 0.2 us per interval; at 24 per segment the speed-up is 6-8x at
+one TOPP-RA point per segment and 20-40x at four. Our duration at 24 per segment is 1.0 % above that
+at 192 (the grid's O(h) convergence where acceleration binds); TOPP-RA at 16-64 points per segment
+comes within 0.5 % of ours at 24 (ratio 0.993-1.005, 100 and 1000 waypoints in 2D, 300 in 3D), at
+about 45x to 350x our CPU time.
 """
 
 from __future__ import annotations
@@ -146,10 +154,25 @@ def check_ours(profile):
     return worst(vel, acc), fd_worst(pos, 1e-3)
 
 
+#: Our grids tried for the matched comparison, finest first.
+LADDER = (24, 16, 12, 8, 6, 4, 3, 2)
+
+
+def ours(pieces, per_segment: int, repeat: int):
+    """(profile, best CPU seconds of ``repeat`` runs)."""
+    best, profile = np.inf, None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        profile = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
+                               per_segment=per_segment)
+        best = min(best, time.process_time() - t0)
+    return profile, best
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000")
-    ap.add_argument("--toppra-grid", type=int, default=4, help="TOPP-RA grid points per segment")
+    ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list)")
     ap.add_argument("--per-segment", type=int, default=PER_SEGMENT, help="our intervals per segment")
     ap.add_argument("--repeat", type=int, default=3, help="our timing: best of this many runs")
     args = ap.parse_args(argv)
@@ -157,29 +180,40 @@ def main(argv=None):
         import toppra  # noqa: F401
     except ImportError:
         sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
-    print(f"C kernel: {kernel_available()}; TOPP-RA grid {args.toppra_grid}/segment, "
-          f"ours {args.per_segment}/segment")
-    print(f"{'waypoints':>9} {'T toppra':>10} {'T ours':>10} {'ratio':>7} {'s toppra':>9} {'s ours':>8} "
-          f"{'speedup':>8} {'viol toppra':>12} {'viol ours':>10}")
+    grids = [int(g) for g in str(args.toppra_grid).split(",")]
+    print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {args.per_segment}/segment, "
+          f"and ours matched: the coarsest of {LADDER} whose duration is within 1 % of TOPP-RA's or shorter")
+    print(f"{'waypoints':>9} {'grid':>4} {'T toppra':>10} {'ours/seg':>8} {'T ours':>10} {'ratio':>7} "
+          f"{'s toppra':>9} {'s ours':>8} {'speedup':>8} {'viol toppra':>13} {'viol ours':>13}")
     for n in map(int, args.sizes.split(",")):
         pieces = certified_pieces(walk(n, seed=n))
-        best = np.inf
-        for _ in range(args.repeat):
-            t0 = time.process_time()
-            profile = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
-                                   per_segment=args.per_segment)
-            best = min(best, time.process_time() - t0)
-        duration, elapsed, trajs = run_toppra(pieces, args.toppra_grid)
-        ours = check_ours(profile)
-        if duration is None:
-            print(f"{n:>9} TOPP-RA failed; ours {profile.duration:.4f} s in {best:.4f} s")
-            continue
-        theirs = check_toppra(trajs)
-        print(f"{n:>9} {duration:>10.4f} {profile.duration:>10.4f} {profile.duration / duration:>7.4f} "
-              f"{elapsed:>9.3f} {best:>8.4f} {elapsed / best:>8.1f} "
-              f"{theirs[0]:>6.4f}/{theirs[1]:.4f} {ours[0]:>5.4f}/{ours[1]:.4f}")
-    print("violation: largest |v|/vmax, |a|/amax, dense derivatives / finite differences at 1 kHz "
-          "(> 1: a limit is exceeded)")
+        default = ours(pieces, args.per_segment, args.repeat)
+        for grid in grids:
+            duration, elapsed, trajs = run_toppra(pieces, grid)
+            if duration is None:
+                print(f"{n:>9} {grid:>4} TOPP-RA failed; ours {default[0].duration:.4f} s in {default[1]:.4f} s")
+                continue
+            theirs = check_toppra(trajs)
+            matched = None
+            for K in LADDER:
+                if K == args.per_segment:
+                    cand = default
+                else:
+                    cand = ours(pieces, K, args.repeat)
+                if cand[0].duration <= 1.01 * duration:
+                    matched = (K, *cand)
+                else:
+                    break
+            rows = [(args.per_segment, *default)]
+            if matched is not None and matched[0] != args.per_segment:
+                rows.append(matched)
+            for K, profile, best in rows:
+                mine = check_ours(profile)
+                print(f"{n:>9} {grid:>4} {duration:>10.4f} {K:>8} {profile.duration:>10.4f} "
+                      f"{profile.duration / duration:>7.4f} {elapsed:>9.3f} {best:>8.4f} {elapsed / best:>8.1f} "
+                      f"{theirs[0]:>6.4f}/{theirs[1]:.4f} {mine[0]:>6.4f}/{mine[1]:.4f}", flush=True)
+    print("ratio: our duration / TOPP-RA's; violation: largest |v|/vmax, |a|/amax, dense derivatives / "
+          "finite differences at 1 kHz (> 1: a limit is exceeded)")
 
 
 if __name__ == "__main__":

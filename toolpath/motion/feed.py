@@ -33,8 +33,8 @@ width h, but the largest admissible σ̈ changes along an interval, and one σ̈
 its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
 the same order, from the other side: it checks the limits at grid points only). The constant grows
 with how much the parameter speed |C'(σ)| varies inside a segment (uneven edge lengths). With
-``per_segment`` intervals per Catmull-Rom segment (default 24) the duration came out 0.1–1 % above the
-limit of a fine grid, and within 0.5 % of TOPP-RA's duration on the same curve at 1 to 64 grid points
+``per_segment`` intervals per Catmull-Rom segment (default 24) the duration came out 0.1–1.5 % above
+the limit of a fine grid, and within 0.5 % of TOPP-RA's duration on the same curve at 1 to 64 grid points
 per segment, in 2D and 3D (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
 (w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
 halving toward the stop.
@@ -44,271 +44,13 @@ Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps
 
 from __future__ import annotations
 
-import ctypes
 import functools
-import math
 
 import numpy as np
 
-from toolpath import compiled
-from toolpath.curve import Curve, join_pieces
+from toolpath.motion.feed_passes import MAX_DIM, PER_SEGMENT, Grid, kernel_available, limits, passes, path_parts
 
-ABI = 5                                  # tp_feed_abi() of toolpath/_feedkernel.c
-MAX_DIM = 3
-#: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
-PER_SEGMENT = 24
-
-_LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed passes")
-if _LIB is not None:
-    _P = ctypes.c_void_p
-    _LIB.tp_feed_passes.restype = ctypes.c_int64
-    _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _P, _P,
-                                    ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, ctypes.c_double, _P,
-                                    _P, _P, _P]
-
-
-def kernel_available() -> bool:
-    return _LIB is not None
-
-
-# --- the grid ---------------------------------------------------------------------------------------
-def _parts(curves) -> list[Curve]:
-    """The path as few Curves as possible (pieces that join become one Curve with breaks)."""
-    from toolpath.path import Path
-    if isinstance(curves, Path):
-        return [curves.curve()]
-    if isinstance(curves, Curve):
-        return [curves]
-    curves = [c.curve() if isinstance(c, Path) else c for c in curves]
-    if not curves:
-        raise ValueError("the path has no pieces")
-    joined = join_pieces(curves) if len(curves) > 1 else curves[0]
-    return [joined] if joined is not None else curves
-
-
-#: Intervals halving toward every exact stop (inside the first/last uniform interval of a piece): a
-#: ramp from rest takes a whole interval (w is linear in σ), so a coarse interval at a stop would make
-#: the start as slow as a ramp over all of it.
-GRADED = 10
-
-
-class _Grid:
-    """The intervals of all parts, in order along each: K per segment, uniform in the segment's t, the
-    first and last of every piece split toward the stop into ``GRADED`` halving ones. ``base``: the
-    first interval of every part; ``flags`` per part and segment (bit 1: a piece starts there, 2: ends).
-    Per interval (built on first use: the C passes enumerate the intervals themselves) its part,
-    segment ``seg``, local range [``t0``, ``t1``], the segment's span (σ = knot + span·t) and width ``H``
-    in σ; ``stop`` per node (the ends of every piece)."""
-
-    def __init__(self, parts: list[Curve], K: int, graded: int = GRADED):
-        self.K, self.G = K, graded
-        self.parts = parts
-        # Edges of the graded intervals at a stop: 0 < 2^-G/K < … < 1/(2K) < 1/K.
-        self.edges = np.concatenate([[0.0], 2.0 ** -np.arange(graded, 0, -1) / K, [1.0 / K]])
-        self.flags, self.counts = [], []
-        for c in parts:
-            m = c.n_segments
-            brk = np.asarray(c.breaks, dtype=np.intp)
-            flags = np.zeros(m, dtype=np.uint8)
-            flags[0] |= 1
-            flags[brk] |= 1
-            flags[m - 1] |= 2
-            flags[brk - 1] |= 2
-            self.flags.append(flags)
-            ends = (flags & 1).astype(np.intp) + (flags >> 1).astype(np.intp)
-            self.counts.append(K + graded * ends)
-        self.base = np.concatenate([[0], np.cumsum([int(n.sum()) for n in self.counts])]).astype(np.intp)
-        self.n = int(self.base[-1])
-
-    @functools.cached_property
-    def _arrays(self):
-        K, G = self.K, self.G
-        g0, g1 = self.edges[:-1], self.edges[1:]
-        segs, t0s, t1s, stops = [], [], [], []
-        for c, flags, cnt in zip(self.parts, self.flags, self.counts):
-            m = c.n_segments
-            # Intervals of a segment in order: G + 1 graded ones where a piece starts (replacing the first
-            # uniform one), the uniform ones j/K … (j + 1)/K, G + 1 graded ones where a piece ends
-            # (``segment_intervals`` in the C file).
-            seg = np.repeat(np.arange(m), cnt)
-            r = np.arange(len(seg)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            f, l = (flags[seg] & 1).astype(bool), (flags[seg] & 2).astype(bool)
-            j = r - G * f                                     # index on the uniform grid (after the start)
-            head = f & (r <= G)
-            tail = l & (j >= K - 1)
-            e = np.clip(j - (K - 1), 0, G)
-            rr = np.minimum(r, G)
-            t0 = np.where(head, g0[rr], np.where(tail, 1.0 - g1[::-1][e], j / K))
-            t1 = np.where(head, g1[rr], np.where(tail, 1.0 - g0[::-1][e], (j + 1) / K))
-            stop = np.zeros(len(seg) + 1, dtype=np.uint8)
-            stop[:-1] = head & (r == 0)
-            stop[-1] = 1
-            segs.append(seg)
-            t0s.append(t0)
-            t1s.append(t1)
-            stops.append(stop if not stops else stop[1:])              # a part's first node: the last's end
-        seg = np.concatenate(segs)
-        t0, t1 = np.concatenate(t0s), np.concatenate(t1s)
-        span = np.concatenate([c.spans[s] for c, s in zip(self.parts, segs)])
-        part = np.repeat(np.arange(len(self.parts)), np.diff(self.base))
-        return dict(seg=seg, t0=t0, t1=t1, span=span, H=span * (t1 - t0), u0=seg + t0, part=part,
-                    stop=np.concatenate(stops))
-
-    seg = property(lambda self: self._arrays["seg"])
-    t0 = property(lambda self: self._arrays["t0"])
-    t1 = property(lambda self: self._arrays["t1"])
-    span = property(lambda self: self._arrays["span"])
-    H = property(lambda self: self._arrays["H"])
-    u0 = property(lambda self: self._arrays["u0"])               # global parameter of the start
-    part = property(lambda self: self._arrays["part"])
-    stop = property(lambda self: self._arrays["stop"])
-
-    def bernstein(self, p: int) -> tuple[np.ndarray, np.ndarray]:
-        """The Bernstein coefficients of C''(σ) (P, n × 2 × d) and C'(σ) (Q, n × 3 × d) on every
-        interval of part p (the numpy form of ``interval_data`` in the C file)."""
-        c = self.parts[p]
-        sl = slice(self.base[p], self.base[p + 1])
-        seg, a = self.seg[sl], self.span[sl][:, None]
-        d0 = c.segment_eval(seg, self.t0[sl], 1) / a          # C'(σ) = C'(t)/a, C''(σ) = C''(t)/a²
-        d1 = c.segment_eval(seg, self.t1[sl], 1) / a
-        e0 = c.segment_eval(seg, self.t0[sl], 2) / a ** 2
-        e1 = c.segment_eval(seg, self.t1[sl], 2) / a ** 2
-        # Bernstein middle point of a quadratic: Q1 = Q0 + (H/2)·dQ/dσ at the start.
-        q1 = d0 + 0.5 * self.H[sl][:, None] * e0
-        return np.stack([e0, e1], axis=1), np.stack([d0, q1, d1], axis=1)
-
-
-# --- the passes -------------------------------------------------------------------------------------
-def _limits(dim: int, feed, vmax, amax):
-    def per_axis(value, name):
-        v = np.broadcast_to(np.asarray(value, dtype=float), (dim,)) if np.ndim(value) == 0 else \
-            np.asarray(value, dtype=float)
-        if v.shape != (dim,):
-            raise ValueError(f"{name} needs one value per axis ({dim}), got {np.shape(value)}")
-        if not (v > 0).all() or np.isnan(v).any():
-            raise ValueError(f"{name} must be positive (inf for no limit), got {v.tolist()}")
-        return v
-    vmax, amax = per_axis(vmax, "vmax"), per_axis(amax, "amax")
-    feed = float(feed)
-    if not (feed > 0 and np.isfinite(feed)):
-        raise ValueError(f"feed must be a positive finite speed, got {feed}")
-    return feed, vmax, amax
-
-
-def _rows(P, Q, H, inv_a, inv_v2, inv_f2):
-    """The rows a x + b y <= 1 of every interval (the numpy form of ``interval_rows`` in the C file):
-    A, B of shape (n, 6 + 6d); a row of zeros holds always. P (n, 2, d), Q (n, 3, d), H (n,)."""
-    q0, q1, q2 = Q[:, 0], Q[:, 1], Q[:, 2]
-    r = np.stack([q0 * q0, q0 * q1, (q0 * q2 + 2 * q1 * q1) / 3, q1 * q2, q2 * q2], axis=1)  # (n, 5, d)
-    R = r.sum(axis=2) * inv_f2
-    with np.errstate(invalid="ignore"):
-        axes = np.where(inv_v2 > 0, r * inv_v2, -np.inf)
-    R = np.maximum(R, axes.max(axis=2))                       # (n, 5): the merged speed rows' r_j
-    zero = np.zeros((len(H), 1))
-    A = [np.concatenate([(5 - np.arange(5)) * R / 5, zero], axis=1)]
-    B = [np.concatenate([zero, np.arange(1, 6) * R / 5], axis=1)]
-    k = (0.5 / H)[:, None]
-    p0, p1 = P[:, 0], P[:, 1]
-    s = np.where(inv_a > 0, inv_a, 0.0)
-    for ga, gb in ((p0 - q0 * k, q0 * k), (0.5 * p1 - q1 * k, 0.5 * p0 + q1 * k), (-q2 * k, p1 + q2 * k)):
-        A += [-ga * s, ga * s]
-        B += [-gb * s, gb * s]
-    return np.concatenate(A, axis=1), np.concatenate(B, axis=1)
-
-
-def _y_range(A, B, x, Y):
-    lo, hi = 0.0, Y
-    for a, b in zip(A, B):
-        r = 1.0 - a * x
-        if b > 0:
-            if r < hi * b:
-                hi = r / b
-        elif b < 0:
-            if r < lo * b:
-                lo = r / b
-        elif r < 0:
-            lo = math.inf
-    return lo, hi
-
-
-def _lp_max_x(A, B, X, Y):
-    """Largest x <= X with some y in [0, Y] on all rows (the Python form of the C file's LP): at y = Y
-    the least bound of the rows with a > 0 when it is optimal (see ``fast_max_x`` there), else by
-    bisection on x (x = 0 is always feasible)."""
-    x, bb = X, 0.0
-    for a, b in zip(A, B):
-        if a > 0 and 1.0 - b * Y < x * a:
-            x, bb = (1.0 - b * Y) / a, b
-    if x >= 0 and bb <= 0 and all(a > 0 or a * x + b * Y <= 1.0 for a, b in zip(A, B)):
-        return x
-    lo, hi = 0.0, X
-    ylo, yhi = _y_range(A, B, hi, Y)
-    if ylo <= yhi:
-        return hi
-    for _ in range(200):
-        if hi - lo <= 1e-15 * hi:
-            break
-        mid = 0.5 * (lo + hi)
-        ylo, yhi = _y_range(A, B, mid, Y)
-        lo, hi = (mid, hi) if ylo <= yhi else (lo, mid)
-    return lo
-
-
-def _passes_python(g: _Grid, p: int, inv_a, inv_v2, inv_f2) -> np.ndarray:
-    """The passes of the C file in Python (where it is not built): the rows of all intervals at once
-    in numpy, the sequential passes over them as Python floats."""
-    P, Q = g.bernstein(p)
-    lo = g.base[p]
-    H, stop = g.H[lo:g.base[p + 1]], g.stop[lo:g.base[p + 1] + 1].tolist()
-    A, B = _rows(P, Q, H, inv_a, inv_v2, inv_f2)
-    A, B = A.tolist(), B.tolist()
-    n = len(A)
-    c = [0.0] * (n + 1)
-    for k in range(n - 1, 0, -1):
-        if not stop[k]:
-            X = 1.0 / A[k][0] if A[k][0] > 0 else math.inf
-            c[k] = _lp_max_x(A[k], B[k], X, c[k + 1])
-    w = [0.0] * (n + 1)
-    for k in range(n):
-        if not (k + 1 == n or stop[k + 1]):
-            w[k + 1] = max(_y_range(A[k], B[k], w[k], c[k + 1])[1], 0.0)
-    return np.array(w)
-
-
-def _passes(g: _Grid, feed, vmax, amax, use_kernel: bool | None = None):
-    """σ̇² at every node of the grid and every interval's duration: each part's passes (parts meet at
-    exact stops)."""
-    inv_a = np.ascontiguousarray(1.0 / amax)
-    inv_v2 = np.ascontiguousarray(1.0 / vmax ** 2)
-    inv_f2 = 1.0 / feed ** 2
-    if use_kernel is None:
-        use_kernel = _LIB is not None
-    w = np.zeros(g.n + 1)
-    if not use_kernel:
-        for p in range(len(g.parts)):
-            w[g.base[p]:g.base[p + 1] + 1] = _passes_python(g, p, inv_a, inv_v2, inv_f2)
-        with np.errstate(divide="ignore"):
-            return w, 2.0 * g.H / (np.sqrt(w[:-1]) + np.sqrt(w[1:]))
-    dt = np.empty(g.n)
-    edges = np.ascontiguousarray(g.edges)
-    for p, c in enumerate(g.parts):
-        lo, hi = g.base[p], g.base[p + 1]
-        m = c.n_segments
-        coef = np.ascontiguousarray(c.coef(0, m), dtype=float)
-        span = np.ascontiguousarray(c.spans[:m], dtype=float)
-        flags = np.ascontiguousarray(g.flags[p])
-        out, bounds = np.empty(hi - lo + 1), np.empty(hi - lo + 1)
-        reach = np.empty(hi - lo, dtype=np.uint8)
-        part_dt = dt[lo:hi]
-        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, g.K, g.G,
-                                 edges.ctypes.data, flags.ctypes.data, inv_a.ctypes.data,
-                                 inv_v2.ctypes.data, inv_f2, out.ctypes.data, part_dt.ctypes.data,
-                                 bounds.ctypes.data, reach.ctypes.data)
-        if rc != 0:
-            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes and up to "
-                             f"{1024 - 2 * g.G - 2} intervals per segment")
-        w[lo:hi + 1] = out
-    return w, dt
+__all__ = ["PER_SEGMENT", "Profile", "feed_profile", "kernel_available"]
 
 
 # --- the profile ------------------------------------------------------------------------------------
@@ -322,7 +64,7 @@ class Profile:
     b_k = (w_{k+1} − w_k)/(2H_k), reached in 2H_k/(√w_k + √w_{k+1}) seconds.
     """
 
-    def __init__(self, grid: _Grid, w: np.ndarray, dt: np.ndarray, feed: float, vmax: np.ndarray,
+    def __init__(self, grid: Grid, w: np.ndarray, dt: np.ndarray, feed: float, vmax: np.ndarray,
                  amax: np.ndarray):
         self._g = grid
         self.w = w
@@ -496,7 +238,7 @@ def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int
     """
     if jerk is not None:
         raise ValueError("jerk limits are not supported by the feed profile (its acceleration steps)")
-    parts = _parts(curves)
+    parts = path_parts(curves)
     dim = parts[0].dim
     if any(c.dim != dim for c in parts):
         raise ValueError("all pieces must have the same dimension")
@@ -505,7 +247,7 @@ def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int
     per_segment = int(per_segment)
     if per_segment < 2:
         raise ValueError("per_segment must be at least 2 (a piece must not be a single interval)")
-    feed, vmax, amax = _limits(dim, feed, vmax, amax)
-    grid = _Grid(parts, per_segment)
-    w, dt = _passes(grid, feed, vmax, amax, use_kernel)
+    feed, vmax, amax = limits(dim, feed, vmax, amax)
+    grid = Grid(parts, per_segment)
+    w, dt = passes(grid, feed, vmax, amax, use_kernel)
     return Profile(grid, w, dt, feed, vmax, amax)
