@@ -95,3 +95,21 @@ def test_planar_quarters_are_tangent():
     r = run(z="0")
     assert len(r["time"]) == 2
     assert r["exit"][0] == pytest.approx(F, rel=1e-9)
+
+
+def test_slight_rise_is_a_tangent_joint_at_the_kink_velocity():
+    # A rise of 0.05 mm kinks the tangent by only 0.18 degrees: tpChooseBestBlend then prefers the tangent
+    # joint. tpSetupTangent's kink velocity: v = min(1.2 F, 30.48) = 24 mm/s, a_inst = v / T + a (the second
+    # arc's, stretched), the direction change needs a_inst sin(kink) of Z, over Z's 508 and over the arcs'
+    # tangential share 0.5: kink velocity = v 0.1 / that. The parabolic blend, valued at half its speed
+    # (within P0.001 about 2.3 mm/s), is slower.
+    h = 0.05
+    stretch = math.hypot(QUARTER, h) / QUARTER
+    sin_kink = h / math.hypot(QUARTER, h)
+    a_inst = 24.0 / 0.001 + A * stretch
+    acc_scale = a_inst * sin_kink / A / 0.5
+    kink_vel = 24.0 * 0.1 / acc_scale
+    assert 7 < kink_vel < 9
+    r = run(z=str(h))
+    assert len(r["time"]) == 2                                # no blend element between the arcs
+    assert r["exit"][0] == pytest.approx(kink_vel, rel=1e-9)
