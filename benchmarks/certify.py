@@ -53,11 +53,11 @@ def broad_phase_rows(sizes, repeat: int = 3) -> None:
             times = {True: [], False: []}
             for _ in range(repeat):
                 for use_grid in (True, False):
-                    certify_module.broadphase.available = grid if use_grid else (lambda: False)
+                    broadphase.available = grid if use_grid else (lambda: False)
                     t = time.perf_counter()
                     cert = certify_module.certify(P, 0.5, False, **kw)
                     times[use_grid].append(time.perf_counter() - t)
-            certify_module.broadphase.available = grid
+            broadphase.available = grid
             g, f = min(times[True]), min(times[False])
             print(f"| {name} | {n} | {cert.rounds} | {g:.3f} | {f:.3f} | {f / g:.2f} |", flush=True)
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from tests.conftest import random_walk
 from tests.shapes import clean_contour, figure_eight, helix_ramp, tight_spiral
-from toolpath import broadphase, certify as certify_module
+from toolpath import broadphase
 from toolpath.certify import certify
 from toolpath.errors import NotCertifiedError
 
@@ -120,7 +120,7 @@ def test_certification_is_the_same_with_either_broad_phase(monkeypatch, name):
 
     grid = run()
     with monkeypatch.context() as m:
-        m.setattr(certify_module.broadphase, "available", lambda: False)
+        m.setattr(broadphase, "available", lambda: False)
         numpy_form = run()
     assert grid[:2] == numpy_form[:2]
     assert (grid[2] is None) == (numpy_form[2] is None)

@@ -8,8 +8,9 @@ import pytest
 from tests.conftest import random_walk
 from tests.geometry_util import dense_polyline, polyline_self_intersects
 from tests.shapes import clean_contour, figure_eight, hairpin, helix_ramp, tight_spiral, smooth_random_path
-from toolpath.certify import (candidate_pairs, certify, corner_violations, hulls_meet_only_at_joint,
-                              regions_overlap)
+from toolpath.certify import certify
+from toolpath.pairs import candidate_pairs, regions_overlap
+from toolpath.rules import corner_violations, hulls_meet_only_at_joint
 from toolpath.curve import Curve
 from toolpath.errors import NotCertifiedError
 
@@ -91,7 +92,7 @@ def test_sweep_finds_exactly_the_overlapping_pairs_of_brute_force():
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_sort_and_sweep_equals_brute_force_box_pairs(dim):
-    from toolpath.certify import region_boxes, sweep_pairs
+    from toolpath.pairs import region_boxes, sweep_pairs
     rng = np.random.default_rng(dim)
     a = np.cumsum(rng.normal(0, 3, (500, dim)), axis=0)
     b = a + rng.normal(0, 3, (500, dim))
@@ -224,7 +225,7 @@ def test_hull_separation_agrees_with_a_linear_program(dim):
 def test_single_precision_boxes_still_contain():
     """The broad phase keeps boxes in float32 rounded outward: never smaller than the float64 box,
     whatever the magnitude (beyond float32's range they become infinite, still containing)."""
-    from toolpath.certify import _outward32
+    from toolpath.pairs import _outward32
     rng = np.random.default_rng(5)
     x = np.concatenate([rng.normal(size=5000) * 10.0 ** rng.uniform(-300, 150, 5000),
                         [0.0, -0.0, 1e150, -1e150, 3.4e38, -3.4e38, 1e-45, -1e-45]])

@@ -24,7 +24,8 @@ from hypothesis import strategies as st
 
 from tests.conftest import run_cli
 from tests.geometry_util import bezier_points, polyline_self_intersects
-from toolpath.certify import certify, corner_violations
+from toolpath.certify import certify
+from toolpath.rules import corner_violations
 from toolpath.errors import InputError, NotCertifiedError
 from toolpath.obstacles import check_clearance, load_obstacles
 
@@ -371,7 +372,7 @@ def test_tiny_segments_inside_an_ordinary_frame(scale):
     """Edges far below the path's magnitude (merge tolerance 0) are not scaled by the frame: the segment
     distance and the joint hull test rescale such rows themselves (their fourth powers underflow)."""
     from toolpath.bounds import segment_distances
-    from toolpath.certify import hulls_meet_only_at_joint
+    from toolpath.rules import hulls_meet_only_at_joint
     rng = np.random.default_rng(0)
     a0, a1, b0, b1 = (rng.normal(size=(50, 3)) for _ in range(4))
     # independent: the closest points of two segments by a fine grid search, at scale 1

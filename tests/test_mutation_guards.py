@@ -85,7 +85,7 @@ def _inside_convex(p, poly):
 
 def test_regions_overlap_against_polygon_and_capsule_geometry():
     from tests.test_oracles import _segment_distance_oracle
-    from toolpath.certify import regions_overlap
+    from toolpath.pairs import regions_overlap
     rng = np.random.default_rng(21)
     for dim in (2, 3):
         k = 600
@@ -123,8 +123,8 @@ def test_regions_overlap_against_polygon_and_capsule_geometry():
 
 
 def test_candidate_phases_find_every_meeting_pair():
-    from toolpath.certify import (boxes_meet, candidate_pairs, candidate_pairs_of, region_boxes, regions_overlap,
-                                  sweep_pairs)
+    from toolpath.pairs import (boxes_meet, candidate_pairs, candidate_pairs_of, region_boxes, regions_overlap,
+                                sweep_pairs)
     rng = np.random.default_rng(5)
     for dim in (2, 3):
         n = 300
@@ -159,7 +159,7 @@ def test_candidate_phases_find_every_meeting_pair():
 
 
 def test_single_precision_boxes_contain_the_double_ones():
-    from toolpath.certify import _outward32
+    from toolpath.pairs import _outward32
     x = np.random.default_rng(2).normal(size=1000) * 10.0 ** np.random.default_rng(3).integers(-30, 30, 1000)
     lo, hi = _outward32(x, -np.inf), _outward32(x, np.inf)
     assert lo.dtype == np.float32 and np.all(lo.astype(float) <= x) and np.all(hi.astype(float) >= x)
@@ -179,7 +179,7 @@ def test_changed_segments_after_refinement_include_every_neighbour():
 
 def test_local_rule_exactly_at_theorem_2s_boundary():
     from toolpath import bounds
-    from toolpath.certify import local_violations
+    from toolpath.rules import local_violations
     from toolpath.curve import Curve
     # A Bézier form given directly: B1 on B0 (allowed, Theorem 3's case), B1 behind B0 (a violation),
     # B2 on B3 (allowed), B2 beyond B3, B1 at B3 (violations).
@@ -286,7 +286,7 @@ def test_deviation_bound_takes_the_hull_where_it_is_smaller():
 
 def test_corner_violations_in_chunks_equal_all_at_once():
     from tests.conftest import random_walk
-    from toolpath.certify import corner_violations, vertex_angles
+    from toolpath.rules import corner_violations, vertex_angles
     P = random_walk(60, 2, 3.0, 4)
     for closed in (False, True):
         at, ang = corner_violations(P, closed)
@@ -301,20 +301,20 @@ def test_corner_violations_in_chunks_equal_all_at_once():
 
 
 def test_layout_of_adjacent_pairs_and_joins():
-    from toolpath.certify import _Layout
+    from toolpath.passes import Layout
     P = np.column_stack([np.arange(11.0), np.sin(np.arange(11.0))])
-    lay = _Layout(Path(P, 0.75, False, breaks=np.array([3, 7])), False)
+    lay = Layout(Path(P, 0.75, False, breaks=np.array([3, 7])), False)
     assert lay.joins.tolist() == [[2, 3], [6, 7]]
     assert lay.inner(0, 10).tolist() == [[g, g + 1] for g in range(9) if g + 1 not in (3, 7)]
     assert lay.inner(4, 8).tolist() == [[4, 5], [5, 6], [7, 8]]
     pairs = np.array([[0, 1], [0, 2], [0, 9], [3, 4], [2, 5]])
     assert lay.non_adjacent(pairs).tolist() == [False, True, True, False, True]
-    closed = _Layout(Path(P, 0.75, True), False)
+    closed = Layout(Path(P, 0.75, True), False)
     assert closed.m == 11 and closed.joins.tolist() == []
     assert closed.inner(8, 11).tolist() == [[8, 9], [9, 10], [10, 0]]
     assert closed.inner(0, 5).tolist() == [[g, g + 1] for g in range(5)]
     assert closed.non_adjacent(np.array([[0, 10], [0, 9], [1, 10]])).tolist() == [False, True, True]
-    split = _Layout(Path(P, 0.5, False, breaks=np.array([5])), True)    # a closed path opened at a corner
+    split = Layout(Path(P, 0.5, False, breaks=np.array([5])), True)    # a closed path opened at a corner
     assert split.joins.tolist() == [[4, 5], [9, 0]]
     assert split.non_adjacent(np.array([[0, 9], [0, 8]])).tolist() == [False, True]
 

@@ -14,7 +14,8 @@ from tests.shapes import smooth_random_path
 from tests.conftest import random_walk
 from tests.geometry_util import bezier_points, dense_polyline, polyline_self_intersects
 from toolpath import bounds
-from toolpath.certify import certify, corner_violations
+from toolpath.certify import certify
+from toolpath.rules import corner_violations
 from toolpath.curve import Curve
 
 ALPHAS = [0.5, 0.6, 2 / 3, 0.75, 1.0]

@@ -80,7 +80,7 @@ def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
     tests at split corners, or of all adjacent pairs at α ≠ ½): the outcome (points, rounds, inserted
     points, failures) equals re-testing every pair every round. Spirals (seeds 0–7), and rough walks
     split at many corners, one of which fails its hull test at first (8–11; 11 at α = 0.7)."""
-    import toolpath.certify as certify_module
+    import toolpath.passes as passes
     rng = np.random.default_rng(seed)
     dim = 2 + seed % 2
     alpha = 0.7 if seed == 11 else 0.5
@@ -92,17 +92,17 @@ def test_incremental_rounds_find_what_full_rounds_find(monkeypatch, seed):
     else:
         # 3D (2D walks cross themselves); on these a split corner fails its hull test in round 0
         P = random_walk(300, 3, 100.0, seed=100 + (8, 12, 17, 19)[seed - 8])
-    real = certify_module._check_once
+    real = passes.check_once
     out, patched = [], []
     for incremental in (False, True):                        # every pair every round / changed ones
         with monkeypatch.context() as m:
             if not incremental:
-                m.setattr(certify_module, "_check_once", lambda path, layout, alpha, changed=None,
+                m.setattr(passes, "check_once", lambda path, layout, alpha, changed=None,
                           carried=None: real(path, layout, alpha, None, None))
             else:
-                m.setattr(certify_module, "INCREMENTAL_SHARE", 1.0)
-                real_patch = certify_module._patch
-                m.setattr(certify_module, "_patch", lambda *a: (patched.append(1), real_patch(*a))[1])
+                m.setattr(passes, "INCREMENTAL_SHARE", 1.0)
+                real_patch = passes._patch         # None: it could not serve, the windows did
+                m.setattr(passes, "_patch", lambda *a: (r := real_patch(*a), r is None or patched.append(1))[0])
             try:
                 cert = certify(P, alpha, False, "split", "refine")
                 out.append((cert.path.points, cert.rounds, cert.inserted_points, cert.certified,
@@ -167,8 +167,8 @@ def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
     """Every incremental pass (regions of the changed segments only, the rest carried over and
     renumbered) gives the very regions, deviation bounds, local flags and findings of a full pass over
     the same path."""
-    import toolpath.certify as certify_module
-    real = certify_module._check_once
+    import toolpath.passes as passes
+    real = passes.check_once
     compared = []
 
     def both(path, layout, alpha_, changed=None, carried=None):
@@ -177,17 +177,18 @@ def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
         if carried is not None and changed is not None and len(changed) < 0.2 * path.n_segments:
             assert len(patched) == before + 1                # took the incremental path, no fallback
             full = real(path, layout, alpha_, None, None)
-            g, h = out[-1], full[-1]
+            g, h = out.geometry, full.geometry
             for x, y in ((g.a, h.a), (g.b, h.b), (g.rad, h.rad), (g.dev, h.dev), (g.local, h.local)):
                 assert np.array_equal(x, y)
-            assert out[0] == full[0] and np.array_equal(out[1], full[1]) and out[5] == full[5]
-            assert out[3] == [p for p in full[3] if any(q in set(changed.tolist()) for q in p)]
+            assert out.local == full.local and np.array_equal(out.overlap_pairs, full.overlap_pairs)
+            assert out.max_deviation_bound == full.max_deviation_bound
+            assert out.joins_failed == [p for p in full.joins_failed if any(q in set(changed.tolist()) for q in p)]
             compared.append(len(changed))
         return out
 
-    monkeypatch.setattr(certify_module, "_check_once", both)
-    real_patch, patched = certify_module._patch, []
-    monkeypatch.setattr(certify_module, "_patch", lambda *a: (real_patch(*a), patched.append(1))[0])
+    monkeypatch.setattr(passes, "check_once", both)
+    real_patch, patched = passes._patch, []         # None: it could not serve, the windows did
+    monkeypatch.setattr(passes, "_patch", lambda *a: (r := real_patch(*a), r is None or patched.append(1))[0])
     P = random_walk(300, 3, 100.0, seed=seed)
     if closed:
         P = np.vstack([P, P[0] + [0.3, -0.2, 0.1]])

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.conftest import random_walk
-from toolpath.certify import local_violations
+from toolpath.rules import local_violations
 from toolpath.curve import Curve
 
 T = np.linspace(0, 1, 65)

@@ -426,7 +426,7 @@ def smooth(points: Any, *, alpha: float = 0.5, closed: bool = False, corners: st
     if not cert.certified:
         warnings.append("the curve is not certified (" + "; ".join(cert.notes or ["a rule was ignored"])
                         + ")")
-    elif getattr(cert, "crossings_allowed", False):
+    elif cert.crossings_allowed:
         warnings.append(cert.notes[-1])
     report = make_report(cert, prep, length=sampling.length, samples=sampling.samples)
     return Result(prep, cert, sampling, report, warnings, tolerance)

@@ -263,7 +263,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
             bar.close()
     if not cert.certified:
         warn(ctx, "the curve is not certified (" + "; ".join(cert.notes or ["a rule was ignored"]) + ")")
-    elif getattr(cert, "crossings_allowed", False):
+    elif cert.crossings_allowed:
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
@@ -449,7 +449,7 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
                                os.path.basename(prep.waypoints.source))
         scene.marks = plotting.marks_from_certificate(cert)
         scene.certified = bool(cert.certified) and bool(
-            (getattr(cert, "clearance", None) or {}).get("certified", True))
+            (cert.clearance or {}).get("certified", True))
         scene.compare = [(a, plotting.with_alpha(curves, a)) for a in alphas]
         if obs is not None:
             scene.obstacles = [obs.triangles]

@@ -164,7 +164,7 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     if obstacles is not None or len(prep.waypoints.points) > EARLY_SAMPLING_MAX:
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
         return cert, Samples(cert.path, modes, None)
-    from toolpath.certify import corner_violations
+    from toolpath.rules import corner_violations
     try:
         found = corner_violations(prep.waypoints.points, prep.closed)   # handed on: found once
     except ValueError as exc:                    # digits the certification frame cannot hold

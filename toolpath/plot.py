@@ -632,7 +632,7 @@ def marks_from_certificate(cert) -> Marks:
                 marks.refined_edges.append((c.points[a], c.points[b % n]))
     if inserted:
         marks.refined_points = np.concatenate(inserted)
-    summary = getattr(cert, "clearance", None)
+    summary = cert.clearance
     if summary:
         offsets = np.cumsum([0] + [c.n_segments for c in pieces])
         for g in summary.get("segments_not_certified", []):

@@ -87,7 +87,7 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
         "samples": None if samples is None else int(samples),
         "notes": list(cert.notes),
     }
-    clearance = getattr(cert, "clearance", None)        # set by toolpath.obstacles when obstacles are given
+    clearance = cert.clearance          # set by toolpath.obstacles when obstacles are given
     if clearance is not None:
         report["clearance"] = clearance
         report["certified"] = report["certified"] and bool(clearance["certified"])
@@ -96,11 +96,10 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
 
 def certification_status(cert) -> str:
     """One phrase for the G-code header (``toolpath smooth -o part.nc`` and :meth:`toolpath.Result.to_gcode`)."""
-    ok = getattr(cert, "certified", None)
-    if ok is None:
+    if cert is None:
         return "not checked"
-    return "certified (paper §3-5 rules hold)" if ok else \
-        "NOT certified: " + "; ".join(getattr(cert, "notes", None) or ["a rule was ignored"])
+    return "certified (paper §3-5 rules hold)" if cert.certified else \
+        "NOT certified: " + "; ".join(cert.notes or ["a rule was ignored"])
 
 
 def summary_text(report: dict) -> str:

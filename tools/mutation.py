@@ -16,7 +16,7 @@ Usage (from the repository root; needs only the project's test extra)::
 
     python tools/mutation.py --list                       # the mutants, no tests run
     python tools/mutation.py --file bounds.py             # one file's functions
-    python tools/mutation.py --file certify.py --function corner_violations
+    python tools/mutation.py --file rules.py --function corner_violations
     python tools/mutation.py                              # everything (about an hour on one core)
 
 The compiled extensions built in the tree (``toolpath/*.so``) are copied with the package; the arc-length
@@ -43,28 +43,37 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 EQUIVALENT = Path(__file__).resolve().parent / "mutation_equivalent.txt"
 
+# The certifier's fast tests, shared by its modules (rules, pairs, passes, certify).
+_CERTIFY_TESTS = ["tests/test_mutation_guards.py",
+                  "tests/test_oracles.py::test_segments_two_apart_that_cross_are_not_certified",
+                  "tests/test_oracles.py::test_corner_rule_at_59_9_and_exactly_pi_over_3_and_60_1_degrees",
+                  "tests/test_oracles.py::test_exact_sixty_degree_corner_with_integer_coordinates_is_a_violation",
+                  "tests/test_certify.py::test_hairpin_reported_exactly_at_its_corner",
+                  "tests/test_certify.py::test_spiral_overlaps_without_corner_violation_and_refines",
+                  "tests/test_certify.py::test_figure_eight_reported_and_refused",
+                  "tests/test_certify.py::test_closed_path_split_at_single_corner",
+                  "tests/test_certify.py::test_split_corner_hull_test_is_exact_on_known_cases",
+                  "tests/test_certify.py::test_refined_random_paths_keep_waypoints_and_do_not_cross",
+                  "tests/test_certify.py::test_single_precision_boxes_still_contain",
+                  "tests/test_oracles.py::test_certified_paths_really_do_not_cross",
+                  "tests/test_certify.py::test_hull_separation_agrees_with_a_linear_program"]
+
 # Per file: the functions mutated (``name`` or ``Class.name``) and the fast tests that must kill them,
 # most discriminating first (pytest stops at the first failure).
 TARGETS = {
-    "certify.py": dict(
+    "rules.py": dict(
         functions=["vertex_angles", "corner_violations", "local_violations", "hulls_meet_only_at_joint",
-                   "_interior_normal", "_spanning", "_check_normal", "region_boxes", "sweep_pairs",
-                   "boxes_meet", "regions_overlap", "Certificate.certified", "_Layout.__init__",
-                   "_Layout.inner", "_Layout.non_adjacent", "_outward32", "_changed_after"],
-        tests=["tests/test_mutation_guards.py",
-               "tests/test_oracles.py::test_segments_two_apart_that_cross_are_not_certified",
-               "tests/test_oracles.py::test_corner_rule_at_59_9_and_exactly_pi_over_3_and_60_1_degrees",
-               "tests/test_oracles.py::test_exact_sixty_degree_corner_with_integer_coordinates_is_a_violation",
-               "tests/test_certify.py::test_hairpin_reported_exactly_at_its_corner",
-               "tests/test_certify.py::test_spiral_overlaps_without_corner_violation_and_refines",
-               "tests/test_certify.py::test_figure_eight_reported_and_refused",
-               "tests/test_certify.py::test_closed_path_split_at_single_corner",
-               "tests/test_certify.py::test_split_corner_hull_test_is_exact_on_known_cases",
-               "tests/test_certify.py::test_refined_random_paths_keep_waypoints_and_do_not_cross",
-               "tests/test_certify.py::test_single_precision_boxes_still_contain",
-               "tests/test_oracles.py::test_certified_paths_really_do_not_cross",
-               "tests/test_certify.py::test_hull_separation_agrees_with_a_linear_program"],
-        env={}),
+                   "_interior_normal", "_spanning", "_check_normal"],
+        tests=_CERTIFY_TESTS, env={}),
+    "pairs.py": dict(
+        functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_outward32"],
+        tests=_CERTIFY_TESTS, env={}),
+    "passes.py": dict(
+        functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent"],
+        tests=_CERTIFY_TESTS, env={}),
+    "certify.py": dict(
+        functions=["Certificate.certified", "_changed_after"],
+        tests=_CERTIFY_TESTS, env={}),
     "bounds.py": dict(
         functions=["frame", "segment_extents", "hull_bounds", "deviation_bounds", "bounding_regions",
                    "loose_line_constant", "cap_constant", "segment_distances"],

@@ -1,0 +1,69 @@
+"""The certifier split into rules / pairs / passes / certify (issue 20): what the split made explicit — the
+declared ``Certificate.clearance``, the named findings of a pass, the incremental pass's explicit fallback."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tests.conftest import random_walk
+from toolpath import bounds, passes
+from toolpath.certify import Certificate, certify
+from toolpath.path import Path
+
+
+def test_certificate_clearance_is_a_declared_field():
+    names = {f.name: f for f in dataclasses.fields(Certificate)}
+    assert "clearance" in names and names["clearance"].default is None
+    cert = certify(random_walk(40, 3, 5.0, seed=1), 0.5, False, "split", "refine")
+    assert cert.clearance is None
+    assert "clearance" not in repr(cert)
+
+
+def test_a_pass_names_what_it_found():
+    """``check_once`` returns named findings (not a 7-tuple), and they are what the certificate holds."""
+    P = random_walk(300, 3, 100.0, seed=12)
+    path = Path(P, 0.5, False)
+    found = passes.check_once(path, passes.Layout(path, False), 0.5)
+    assert isinstance(found, passes.Findings)
+    cert = certify(P, 0.5, False, "report", "report")
+    assert np.array_equal(found.overlap_pairs, cert.overlap_pairs) and len(found.overlap_pairs)
+    assert np.array_equal(found.crossing_pairs, cert.crossing_pairs)
+    assert found.local == cert.local and found.joins_failed == cert.joins_failed == []
+    assert found.max_deviation_bound == cert.max_deviation_bound
+    assert found.geometry.rad.shape == (path.n_segments,)
+
+
+def _refined_state(P, alpha=0.5):
+    """A path after one refinement round of its overlaps, with the pass before's geometry carried."""
+    path = Path(P, alpha, False)
+    first = passes.check_once(path, passes.Layout(path, False), alpha)
+    todo = np.unique(first.overlap_pairs.ravel())
+    assert len(todo)
+    Q, _ = bounds.refine_edges(P, todo, False)
+    m_new = len(Q) - 1
+    ne = todo + np.arange(len(todo))
+    changed = np.unique(np.clip((ne[:, None] + np.arange(-1, 3)).ravel(), 0, m_new - 1))
+    return Path(Q, alpha, False), changed, first.geometry.after_refine(todo, m_new, changed)
+
+
+def test_incremental_pass_falls_back_to_windows_explicitly():
+    """Where the carried geometry has a segment of unknown region outside those the incremental pass
+    would compute, ``_patch`` says so (None) and the pass builds windows: the findings of a full pass."""
+    P = random_walk(400, 3, 100.0, seed=108)
+    path, changed, carried = _refined_state(P)
+    layout = passes.Layout(path, False)
+    full = passes.check_once(path, layout, 0.5)
+
+    def fresh(pairs):
+        return pairs
+    outside = np.setdiff1d(np.arange(path.n_segments), changed)[0]
+    carried.known[outside] = False
+    assert passes._patch(path, layout, 0.5, carried, changed, fresh) is None
+    got = passes.check_once(path, layout, 0.5, changed, carried)
+    for name in ("a", "b", "rad", "dev"):
+        np.testing.assert_array_equal(getattr(got.geometry, name), getattr(full.geometry, name))
+    assert np.array_equal(got.overlap_pairs, full.overlap_pairs[np.isin(full.overlap_pairs, changed).any(axis=1)])
+    carried.known = None                                      # nothing known: also the windows
+    assert passes._patch(path, layout, 0.5, carried, changed, fresh) is None
