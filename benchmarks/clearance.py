@@ -21,7 +21,8 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from toolpath import pipeline
-from toolpath.obstacles import Obstacles, certify_with_clearance, check_clearance
+from toolpath.clearance import certify_with_clearance, check_clearance
+from toolpath.obstacles import Obstacles
 from toolpath.waypoints import Waypoints
 
 

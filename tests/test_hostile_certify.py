@@ -27,7 +27,8 @@ from tests.geometry_util import bezier_points, polyline_self_intersects
 from toolpath.certify import certify
 from toolpath.rules import corner_violations
 from toolpath.errors import InputError, NotCertifiedError
-from toolpath.obstacles import check_clearance, load_obstacles
+from toolpath.clearance import check_clearance
+from toolpath.obstacles import load_obstacles
 
 PER_SEGMENT = 48
 

@@ -1,7 +1,7 @@
-"""Clearance certification (obstacles.py) against independent geometry (issue 21).
+"""Clearance certification (distance.py, obstacles.py, clearance.py) against independent geometry (issue 21).
 
 Fast, so that ``tools/mutation.py`` can run it for every mutant of the clearance code. The oracles here
-share nothing with :mod:`toolpath.obstacles`: point–triangle distance by barycentric projection, segment
+share nothing with the code under test: point–triangle distance by barycentric projection, segment
 distances by the exact case analysis of ``tests/test_oracles``, segment–triangle distance by minimising
 the (convex) point–triangle distance along the segment, curve points by de Casteljau.
 """
@@ -13,6 +13,7 @@ import pytest
 
 from tests.geometry_util import bezier_points
 from tests.test_oracles import _point_segment, _random_segment_pairs, _segment_distance_oracle
+from toolpath import clearance, distance
 from toolpath import obstacles as ob
 from toolpath.curve import Curve
 
@@ -76,12 +77,12 @@ def _box_triangles(lo, hi):
 
 def test_point_and_segment_distances_squared_against_the_oracle():
     a0, a1, b0, b1 = _random_segment_pairs(2000, 3, 17)
-    np.testing.assert_allclose(ob.segment_segment_sq(a0, a1, b0, b1), _segment_distance_oracle(a0, a1, b0, b1) ** 2,
-                               rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(ob.point_segment_sq(a0, b0, b1), _point_segment(a0, b0, b1) ** 2, rtol=1e-12,
+    np.testing.assert_allclose(distance.segment_segment_sq(a0, a1, b0, b1),
+                               _segment_distance_oracle(a0, a1, b0, b1) ** 2, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(distance.point_segment_sq(a0, b0, b1), _point_segment(a0, b0, b1) ** 2, rtol=1e-12,
                                atol=1e-14)
     P = np.random.default_rng(1).normal(size=(5, 2))
-    np.testing.assert_array_equal(ob.lift3(P), np.column_stack([P, np.zeros(5)]))
+    np.testing.assert_array_equal(distance.lift3(P), np.column_stack([P, np.zeros(5)]))
 
 
 def test_segment_triangle_distance_against_the_oracle():
@@ -95,14 +96,14 @@ def test_segment_triangle_distance_against_the_oracle():
     c = T.mean(axis=1)                                              # segments through the face: distance 0
     p0[40:60] = c[40:60] + rng.normal(size=(20, 3))
     p1[40:60] = 2 * c[40:60] - p0[40:60]
-    got = np.sqrt(ob.segment_triangle_sq(p0, p1, T[:, 0], T[:, 1], T[:, 2]))
+    got = np.sqrt(distance.segment_triangle_sq(p0, p1, T[:, 0], T[:, 1], T[:, 2]))
     want = _segment_triangle(p0, p1, T)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-7)    # (the oracle's minimiser: ~1e-8)
     assert np.all(got <= want + 1e-12)                              # never an overestimate
     assert np.all(got[40:60] <= 1e-12) and np.all(want[60:] > 0)
     # Parallel to the face above it: the distance is the height, attained by the endpoints' projections.
     tri = np.array([[[0.0, 0, 0], [4, 0, 0], [0, 4, 0]]])
-    d = ob.segment_triangle_sq(np.array([[0.5, 0.5, 2.0]]), np.array([[1.5, 0.5, 2.0]]), tri[:, 0], tri[:, 1],
+    d = distance.segment_triangle_sq(np.array([[0.5, 0.5, 2.0]]), np.array([[1.5, 0.5, 2.0]]), tri[:, 0], tri[:, 1],
                                tri[:, 2])
     assert d.tolist() == [4.0]
 
@@ -135,7 +136,7 @@ def test_obstacle_index_distances_equal_brute_force():
 
 
 def _dense_clearance(c, T, per=200):
-    X = bezier_points(ob.lift3(c.bezier.reshape(-1, c.dim)).reshape(-1, 4, 3), per)
+    X = bezier_points(distance.lift3(c.bezier.reshape(-1, c.dim)).reshape(-1, 4, 3), per)
     pts = X.reshape(-1, 3)
     d = np.min([_point_triangle(pts, t) for t in T], axis=0)
     return d.reshape(X.shape[:2]).min(axis=1)
@@ -152,7 +153,7 @@ def test_check_clearance_is_sound_against_dense_distances(dim):
     obs = ob.Obstacles(T)
     kinds = set()
     for C in (0.3, 0.6, 0.9, 1.2):
-        chk = ob.check_clearance([c], obs, C)
+        chk = clearance.check_clearance([c], obs, C)
         assert np.all(true[chk.ok] >= C - 1e-9)                     # certified ⇒ really clear
         assert np.all(chk.ok[true >= C + 0.05]) or not chk.ok.all()   # (sanity of the fixture below)
         assert np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)       # proven lower bounds are lower
@@ -160,7 +161,7 @@ def test_check_clearance_is_sound_against_dense_distances(dim):
         assert np.all(chk.measured >= np.minimum(true, C) - 1e-9)
         assert np.all(~chk.ok[true < C])                              # too close is never certified
         assert chk.certified == bool(chk.ok.all()) and chk.failed.tolist() == np.flatnonzero(~chk.ok).tolist()
-        edge = _to_mesh(ob.lift3(c.bezier[:, 0]), ob.lift3(c.bezier[:, 3]), T)
+        edge = _to_mesh(distance.lift3(c.bezier[:, 0]), distance.lift3(c.bezier[:, 3]), T)
         cap = chk.edge_distance < 2 * C + chk.h
         np.testing.assert_allclose(chk.edge_distance[cap], edge[cap], rtol=1e-6, atol=1e-9)
         kinds |= {"bound"} if chk.by_bound.any() else set()
@@ -173,7 +174,7 @@ def test_check_clearance_is_sound_against_dense_distances(dim):
 
 def test_bisection_halves_are_the_curve():
     B = np.random.default_rng(3).normal(size=(4, 4, 3))
-    H = ob._bisect(B)
+    H = clearance._bisect(B)
     t = np.linspace(0, 1, 9)
     whole = bezier_points(B, 16)
     halves = bezier_points(H, 8).reshape(4, 2, 9, 3)

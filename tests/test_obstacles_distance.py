@@ -8,7 +8,8 @@ import trimesh
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from toolpath.obstacles import Obstacles, load_obstacles, segment_triangle_sq
+from toolpath.distance import segment_triangle_sq
+from toolpath.obstacles import Obstacles, load_obstacles
 
 coord = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 point = st.tuples(coord, coord, coord).map(np.array)

@@ -1,5 +1,7 @@
-"""The certifier split into rules / pairs / passes / certify (issue 20): what the split made explicit — the
-declared ``Certificate.clearance``, the named findings of a pass, the incremental pass's explicit fallback."""
+"""The certifier split into rules / pairs / passes / certify and the clearance code into distance / obstacles /
+clearance (issue 20): what the split made explicit — the declared ``Certificate.clearance``, the named
+findings of a pass, the incremental pass's explicit fallback, and what ``ClearanceCheck.lower`` is for
+segments that did not pass."""
 
 from __future__ import annotations
 
@@ -8,8 +10,12 @@ import dataclasses
 import numpy as np
 
 from tests.conftest import random_walk
+from tests.test_mutation_guards_clearance import _box_triangles, _dense_clearance
 from toolpath import bounds, passes
 from toolpath.certify import Certificate, certify
+from toolpath.clearance import check_clearance
+from toolpath.curve import Curve
+from toolpath.obstacles import Obstacles
 from toolpath.path import Path
 
 
@@ -67,3 +73,20 @@ def test_incremental_pass_falls_back_to_windows_explicitly():
     assert np.array_equal(got.overlap_pairs, full.overlap_pairs[np.isin(full.overlap_pairs, changed).any(axis=1)])
     carried.known = None                                      # nothing known: also the windows
     assert passes._patch(path, layout, 0.5, carried, changed, fresh) is None
+
+
+def test_clearance_lower_of_segments_that_did_not_pass():
+    """``ClearanceCheck.lower`` is a proven lower bound only where a segment passed; elsewhere it is the
+    smaller of the closest measured point and ``edge_distance + h``: the curve really comes that close."""
+    T = np.concatenate([_box_triangles([2, 1.2, -1], [4, 3, 1]), _box_triangles([6, -3, -1], [7, -1.0, 1])])
+    x = np.linspace(0, 9, 13)
+    c = Curve(np.column_stack([x, 0.6 * np.sin(1.3 * x), 0.3 * np.cos(x)]))
+    true = _dense_clearance(c, T, per=400)           # an upper estimate of the curve's true distance
+    spacing = float(np.max(c.edge_lengths)) / 400    # ... by at most the sample spacing
+    chk = check_clearance([c], Obstacles(T), 1.2)
+    bad = ~chk.ok
+    assert bad.any() and chk.ok.any()
+    assert np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)
+    assert np.all(chk.lower[bad] <= np.minimum(chk.measured[bad], chk.edge_distance[bad] + chk.h[bad]))
+    assert np.all(chk.lower[bad] >= true[bad] - spacing)     # not a lower bound: the curve comes this close
+    assert np.all(chk.lower[bad] < 1.2 + chk.h[bad])

@@ -476,7 +476,7 @@ def check(points: Any, *, alpha: float = 0.5, closed: bool = False, obstacles: A
     obs, clearance = _obstacles(obstacles, clearance)
     cert = pipeline.certify_as_given(prep)
     if obs is not None:                       # as the command line does: the curve as given
-        from toolpath.obstacles import check_clearance, clearance_summary
+        from toolpath.clearance import check_clearance, clearance_summary
         cert.clearance = clearance_summary(cert, check_clearance([cert.curve], obs, clearance), obs)
     return Report(make_report(cert, prep))
 

@@ -368,7 +368,7 @@ def check(ctx, input, input_format, columns, alpha, closed, merge_tol, quiet, as
     cert = pipeline.certify_as_given(prep)   # the curve as given: no repairs (obstacles below)
     obs, clearance = load_clearance(obstacles, clearance)
     if obs is not None:                      # the curve as given: no refinement
-        from toolpath.obstacles import check_clearance, clearance_summary
+        from toolpath.clearance import check_clearance, clearance_summary
         cert.clearance = clearance_summary(cert, check_clearance([cert.curve], obs, clearance), obs)
     report = make_report(cert, prep)
     click.echo(json.dumps(report, indent=1) if as_json else summary_text(report))

@@ -67,7 +67,7 @@ def certify_path(prep: Prepared, corners: str = "split", overlaps: str = "refine
     away from them, refining edges where needed (``cert.clearance`` holds the report's summary).
     """
     if obstacles is not None:
-        from toolpath.obstacles import certify_with_clearance
+        from toolpath.clearance import certify_with_clearance
         return certify_with_clearance(prep, obstacles, clearance, corners, overlaps)[0]
     return _certify(prep, corners, overlaps)
 
@@ -76,7 +76,7 @@ def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
     """:func:`toolpath.certify.certify` on the prepared waypoints; a curve that cannot be built (zero
     or extreme edges) is an input error."""
     from toolpath.certify import certify
-    from toolpath.report import input_lines, input_origin
+    from toolpath.report import input_error, input_lines, input_origin
     try:
         return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
                        origin=input_origin(prep), corners_found=corners_found, lines=input_lines(prep)[1])
@@ -86,19 +86,11 @@ def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
         raise input_error(exc, prep) from None
 
 
-def input_error(exc: ValueError, prep: Prepared) -> InputError:
-    """The InputError (exit 3) for a curve that cannot be built or certified, naming the line of the
-    waypoint when the error says which (:class:`toolpath.certify.MagnitudeError`)."""
-    index = getattr(exc, "index", None)
-    line = prep.waypoints.line_of(index) if index is not None else None
-    return InputError(str(exc), prep.waypoints.source, line)
-
-
 def certify_as_given(prep: Prepared, obstacles=None, clearance: float | None = None):
     """Certify the path as given, repairing nothing (what ``check`` reports; ``plot`` draws it when the
     policies cannot repair the path). Returns the certificate; ``cert.clearance`` with obstacles."""
     if obstacles is not None:
-        from toolpath.obstacles import certify_with_clearance
+        from toolpath.clearance import certify_with_clearance
         return certify_with_clearance(prep, obstacles, clearance, "report", "report", refine=False)[0]
     return _certify(prep, "report", "report")
 
@@ -164,6 +156,7 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
     if obstacles is not None or len(prep.waypoints.points) > EARLY_SAMPLING_MAX:
         cert = certify_path(prep, corners, overlaps, obstacles, clearance)
         return cert, Samples(cert.path, modes, None)
+    from toolpath.report import input_error
     from toolpath.rules import corner_violations
     try:
         found = corner_violations(prep.waypoints.points, prep.closed)   # handed on: found once

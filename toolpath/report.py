@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from toolpath.certify import Certificate
+from toolpath.errors import InputError
 
 DETAIL_LIMIT = 200          # at most this many violations are spelled out per kind
 
@@ -38,6 +39,14 @@ def input_origin(prep) -> np.ndarray:
     """Input index of every prepared waypoint (what :func:`toolpath.certify.certify` takes as origin)."""
     kept = getattr(prep.merged, "kept", None)
     return np.arange(len(prep.waypoints)) if kept is None else np.asarray(kept, dtype=np.intp)
+
+
+def input_error(exc: ValueError, prep) -> InputError:
+    """The InputError (exit 3) for a curve that cannot be built or certified, naming the line of the
+    waypoint when the error says which (:class:`toolpath.frame.MagnitudeError`)."""
+    index = getattr(exc, "index", None)
+    line = prep.waypoints.line_of(index) if index is not None else None
+    return InputError(str(exc), prep.waypoints.source, line)
 
 
 def _line(lines, w):
@@ -87,7 +96,7 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
         "samples": None if samples is None else int(samples),
         "notes": list(cert.notes),
     }
-    clearance = cert.clearance          # set by toolpath.obstacles when obstacles are given
+    clearance = cert.clearance          # set by toolpath.clearance when obstacles are given
     if clearance is not None:
         report["clearance"] = clearance
         report["certified"] = report["certified"] and bool(clearance["certified"])

@@ -85,9 +85,16 @@ TARGETS = {
                "tests/test_bounds.py::test_eq8_bounds_the_end_cap",
                "tests/test_bounds.py::test_deviation_bound_is_sound_and_close"],
         env={}),
+    "distance.py": dict(
+        functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq"],
+        tests=["tests/test_mutation_guards_clearance.py"],
+        env={}),
     "obstacles.py": dict(
-        functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq", "Obstacles.candidates",
-                   "Obstacles.segment_distance", "_bisect", "check_clearance"],
+        functions=["Obstacles.candidates", "Obstacles.segment_distance"],
+        tests=["tests/test_mutation_guards_clearance.py"],
+        env={}),
+    "clearance.py": dict(
+        functions=["_bisect", "check_clearance"],
         tests=["tests/test_mutation_guards_clearance.py"],
         env={}),
     "arclength.py": dict(
