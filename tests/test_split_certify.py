@@ -1,15 +1,17 @@
 """The certifier split into rules / pairs / passes / certify and the clearance code into distance / obstacles /
-clearance (issue 20): what the split made explicit — the declared ``Certificate.clearance``, the named
-findings of a pass, the incremental pass's explicit fallback, and what ``ClearanceCheck.lower`` is for
-segments that did not pass."""
+clearance (issue 20): what the split made explicit — a Path's deviation bounds, the declared
+``Certificate.clearance``, the named findings of a pass, the incremental pass's explicit fallback, and what
+``ClearanceCheck.lower`` is for segments that did not pass."""
 
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+import pytest
 
 from tests.conftest import random_walk
+from tests.geometry_util import bezier_points
 from tests.test_mutation_guards_clearance import _box_triangles, _dense_clearance
 from toolpath import bounds, passes
 from toolpath.certify import Certificate, certify
@@ -17,6 +19,33 @@ from toolpath.clearance import check_clearance
 from toolpath.curve import Curve
 from toolpath.obstacles import Obstacles
 from toolpath.path import Path
+
+
+def _point_edge_distance(X, a, b):
+    """Distance of points X (m, k, d) to the segments [a, b] (m, d), by projection (clamped)."""
+    ab = (b - a)[:, None, :]
+    t = np.clip(np.einsum("mkd,mkd->mk", X - a[:, None, :], ab) / np.einsum("mkd,mkd->mk", ab, ab), 0, 1)
+    return np.linalg.norm(X - (a[:, None, :] + t[..., None] * ab), axis=2)
+
+
+@pytest.mark.parametrize("closed, alpha, tight", [(False, 0.5, True), (True, 0.5, True), (False, 0.7, True),
+                                                  (False, 0.5, False), (True, 1.0, False)])
+def test_deviation_bounds_of_a_path_window_by_window(closed, alpha, tight):
+    """``deviation_bounds`` takes a Path (an IndexError before): window by window it gives the whole
+    curve's bounds, and they hold for dense points of every segment's curve."""
+    P = random_walk(700, 2 + closed, 10.0, seed=3 + closed)
+    breaks = [] if closed else [100, 333, 334, 600]
+    path = Path(P, alpha, closed, breaks=breaks, window=128)
+    assert path.n_windows > 1
+    h = bounds.deviation_bounds(path, tight)
+    whole = path.curve()
+    assert h.shape == (whole.n_segments,)
+    np.testing.assert_array_equal(h, bounds.deviation_bounds(whole, tight))
+    X = bezier_points(whole.bezier, 48)
+    d = _point_edge_distance(X, whole.bezier[:, 0], whole.bezier[:, 3]).max(axis=1)
+    assert np.all(d <= h) and np.all(np.isfinite(h))
+    with pytest.raises(ValueError, match="Path"):
+        bounds.deviation_bounds(path, tight, f=bounds.frame(whole))
 
 
 def test_certificate_clearance_is_a_declared_field():

@@ -39,6 +39,11 @@ from typing import NamedTuple
 import numpy as np
 
 from toolpath.curve import Curve, edge_lengths
+from toolpath.path import Path
+
+__all__ = ["SAFETY", "Extents", "Frame", "Regions", "bounding_regions", "cap_constant", "deviation_bounds",
+           "eq5_h", "eq6_bound", "eq8_cap", "frame", "hull_bounds", "loose_line_constant", "neighbour_geometry",
+           "refine_edges", "segment_distances", "segment_extents"]
 
 #: Relative inflation (of the edge length) added to every computed bound against rounding.
 SAFETY = 1e-9
@@ -134,16 +139,22 @@ def hull_bounds(curve_or_bezier, f: Frame | None = None) -> np.ndarray:
     return np.maximum(dist(f.x1, f.y1), dist(f.x2, f.y2)) * (1 + SAFETY) + SAFETY * f.length
 
 
-def deviation_bounds(curve: Curve, tight: bool = True, f: Frame | None = None,
+def deviation_bounds(curve: Curve | Path, tight: bool = True, f: Frame | None = None,
                      ext: Extents | None = None) -> np.ndarray:
     """A sound bound ``h`` (shape ``(m,)``) on the distance of every point of segment ``i``'s curve to
-    the finite polygon edge ``[Pᵢ, Pᵢ₊₁]``.
+    the finite polygon edge ``[Pᵢ, Pᵢ₊₁]``. ``curve``: a :class:`Curve`, or a
+    :class:`~toolpath.path.Path`, whose windows are bounded one after another (``f`` and ``ext``, which
+    belong to one curve, are then not accepted).
 
     ``tight=True``: the smaller of two sound bounds, ``√(lateral² + max(before, after)²)`` from Eq. 5/8
     with the ¾ Bézier factor (:func:`segment_extents`) and the control-hull bound (:func:`hull_bounds`).
     ``tight=False``: the edge-only form ``d₂ √(c₆² + (¾ c₈)²)`` with the constants of Eq. 6 and Eq. 8
     (¼ d₂ at α = ½); infinite for α < ½ (no bound exists in general, §4).
     """
+    if isinstance(curve, Path):
+        if f is not None or ext is not None:
+            raise ValueError("f and ext belong to one curve: not accepted with a Path")
+        return np.concatenate([deviation_bounds(c, tight) for _, c in curve.windows()])
     if tight and f is None:
         f = frame(curve)
     ext = segment_extents(curve, tight, f) if ext is None else ext

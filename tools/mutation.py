@@ -83,7 +83,8 @@ TARGETS = {
                "tests/test_oracles.py::test_segment_distances_against_dense_sampling_and_in_both_orders",
                "tests/test_bounds.py::test_constants_of_section_4",
                "tests/test_bounds.py::test_eq8_bounds_the_end_cap",
-               "tests/test_bounds.py::test_deviation_bound_is_sound_and_close"],
+               "tests/test_bounds.py::test_deviation_bound_is_sound_and_close",
+               "tests/test_split_certify.py::test_deviation_bounds_of_a_path_window_by_window"],
         env={}),
     "distance.py": dict(
         functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq"],
