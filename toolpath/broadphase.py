@@ -1,6 +1,6 @@
 """The compiled broad phase of the global rule, ``toolpath/_broadphase.c``: every pair of axis-aligned
 boxes that meet, by a hierarchical grid (the C file proves that no pair is missed). Where it was not
-built, :mod:`toolpath.certify` uses its numpy sort-and-sweep and k-d tree instead (``available()``)."""
+built, :mod:`toolpath.pairs` uses its numpy sort-and-sweep and k-d tree instead (``available()``)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,8 @@ import ctypes
 import numpy as np
 
 from toolpath import compiled
+
+__all__ = ["ABI", "BRUTE", "available", "box_pairs"]
 
 ABI = 1                                # bp_abi() of the C file
 

@@ -19,6 +19,9 @@ import numpy as np
 from toolpath.certify import Certificate
 from toolpath.errors import InputError
 
+__all__ = ["DETAIL_LIMIT", "certification_status", "input_error", "input_lines", "input_origin", "make_report",
+           "summary_text"]
+
 DETAIL_LIMIT = 200          # at most this many violations are spelled out per kind
 
 
