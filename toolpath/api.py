@@ -164,7 +164,7 @@ def smooth(points: Any, *, alpha: float = 0.5, closed: bool = False, corners: st
     if not cert.certified:
         warnings.append("the curve is not certified (" + "; ".join(cert.notes or ["a rule was ignored"])
                         + ")")
-    elif getattr(cert, "crossings_allowed", False):
+    elif cert.crossings_allowed:
         warnings.append(cert.notes[-1])
     report = make_report(cert, prep, length=sampling.length, samples=sampling.samples)
     return Result(prep, cert, sampling, report, warnings, tolerance)
@@ -214,7 +214,7 @@ def check(points: Any, *, alpha: float = 0.5, closed: bool = False, obstacles: A
     obs, clearance = _obstacles(obstacles, clearance)
     cert = pipeline.certify_as_given(prep)
     if obs is not None:                       # as the command line does: the curve as given
-        from toolpath.obstacles import check_clearance, clearance_summary
+        from toolpath.clearance import check_clearance, clearance_summary
         cert.clearance = clearance_summary(cert, check_clearance([cert.curve], obs, clearance), obs)
     return Report(make_report(cert, prep))
 

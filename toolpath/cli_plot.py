@@ -58,7 +58,7 @@ def plot_input(ctx, input, output, to, input_format, columns, alpha, closed, mer
                                os.path.basename(prep.waypoints.source))
         scene.marks = plotting.marks_from_certificate(cert)
         scene.certified = bool(cert.certified) and bool(
-            (getattr(cert, "clearance", None) or {}).get("certified", True))
+            (cert.clearance or {}).get("certified", True))
         scene.compare = [(a, plotting.with_alpha(curves, a)) for a in alphas]
         if obs is not None:
             scene.obstacles = [obs.triangles]

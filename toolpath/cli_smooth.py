@@ -60,7 +60,7 @@ def write_curve(ctx, prep, fmt, outs, out, report, *, corners, overlaps, obs, cl
             bar.close()
     if not cert.certified:
         warn(ctx, "the curve is not certified (" + "; ".join(cert.notes or ["a rule was ignored"]) + ")")
-    elif getattr(cert, "crossings_allowed", False):
+    elif cert.crossings_allowed:
         warn(ctx, cert.notes[-1])
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output

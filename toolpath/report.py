@@ -17,6 +17,10 @@ import math
 import numpy as np
 
 from toolpath.certify import Certificate
+from toolpath.errors import InputError
+
+__all__ = ["DETAIL_LIMIT", "certification_status", "input_error", "input_lines", "input_origin", "make_report",
+           "summary_text"]
 
 __all__ = ["DETAIL_LIMIT", "certification_status", "input_lines", "input_origin", "make_report", "summary_text"]
 
@@ -40,6 +44,14 @@ def input_origin(prep) -> np.ndarray:
     """Input index of every prepared waypoint (what :func:`toolpath.certify.certify` takes as origin)."""
     kept = getattr(prep.merged, "kept", None)
     return np.arange(len(prep.waypoints)) if kept is None else np.asarray(kept, dtype=np.intp)
+
+
+def input_error(exc: ValueError, prep) -> InputError:
+    """The InputError (exit 3) for a curve that cannot be built or certified, naming the line of the
+    waypoint when the error says which (:class:`toolpath.frame.MagnitudeError`)."""
+    index = getattr(exc, "index", None)
+    line = prep.waypoints.line_of(index) if index is not None else None
+    return InputError(str(exc), prep.waypoints.source, line)
 
 
 def _line(lines, w):
@@ -89,7 +101,7 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
         "samples": None if samples is None else int(samples),
         "notes": list(cert.notes),
     }
-    clearance = getattr(cert, "clearance", None)        # set by toolpath.obstacles when obstacles are given
+    clearance = cert.clearance          # set by toolpath.clearance when obstacles are given
     if clearance is not None:
         report["clearance"] = clearance
         report["certified"] = report["certified"] and bool(clearance["certified"])
@@ -98,11 +110,10 @@ def make_report(cert: Certificate, prep, length: float | None = None, samples: i
 
 def certification_status(cert) -> str:
     """One phrase for the G-code header (``toolpath smooth -o part.nc`` and :meth:`toolpath.Result.to_gcode`)."""
-    ok = getattr(cert, "certified", None)
-    if ok is None:
+    if cert is None:
         return "not checked"
-    return "certified (paper §3-5 rules hold)" if ok else \
-        "NOT certified: " + "; ".join(getattr(cert, "notes", None) or ["a rule was ignored"])
+    return "certified (paper §3-5 rules hold)" if cert.certified else \
+        "NOT certified: " + "; ".join(cert.notes or ["a rule was ignored"])
 
 
 def summary_text(report: dict) -> str:
