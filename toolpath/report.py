@@ -22,8 +22,6 @@ from toolpath.errors import InputError
 __all__ = ["DETAIL_LIMIT", "certification_status", "input_error", "input_lines", "input_origin", "make_report",
            "summary_text"]
 
-__all__ = ["DETAIL_LIMIT", "certification_status", "input_lines", "input_origin", "make_report", "summary_text"]
-
 DETAIL_LIMIT = 200          # at most this many violations are spelled out per kind
 
 
