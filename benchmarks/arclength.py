@@ -97,6 +97,9 @@ def load_module(src, name):
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod                 # dataclasses look their module up
     exec(compile(src, name, "exec"), mod.__dict__)
+    if not hasattr(mod, "sample_step"):          # since the split: the samplers are in toolpath.sampling
+        from toolpath.sampling import sample_step
+        mod.sample_step = lambda curve, step, arc=None: sample_step(curve, step, arc or mod.ArcLength(curve))
     return mod
 
 
@@ -134,7 +137,7 @@ def step_error_by_ratio(seed: int = 1, per_bin: int = 30, segments: int = 30):
     segment, which at 1/5000 of a segment is already 5e-10·S). One 3D random walk (edges varying 100x)
     at two steps, 1/2000 and 1/20000 of its mean segment; the samples binned by that ratio."""
     import mpmath
-    from toolpath.arclength import sample_step
+    from toolpath.sampling import sample_step
     mpmath.mp.dps = 30
     P = random_walk(segments + 1, 3, 100.0, seed=seed)
     curve = Curve(P, 0.5)
@@ -181,7 +184,7 @@ def tolerance_ratio(sizes=(1000, 3000), rels=(1e-3, 1e-4, 1e-5)):
     independently of toolpath (scipy quad per segment of √(|C'×C''|/|C'|) from the power basis). Seeded
     random walks (edges varying 10x) of ``sizes`` segments, 2D and 3D, E = rel × the bounding-box
     diagonal (1e-3: the default); paths over 2,000 segments are placed in one pass."""
-    from toolpath.arclength import tolerance_polyline
+    from toolpath.chords import tolerance_polyline
     print("| segments | dim | E / diagonal | vertices | optimum | vertices per segment | ratio |")
     print("|---|---|---|---|---|---|---|")
     for m in sizes:
@@ -223,7 +226,12 @@ def main(argv=None):
         return tolerance_ratio()
     if args.step_error:
         return step_error_by_ratio()
-    import toolpath.arclength as current
+    import types
+
+    import toolpath.arclength as arclength
+    from toolpath.sampling import sample_step
+    current = types.SimpleNamespace(ArcLength=arclength.ArcLength, sample_step=sample_step,
+                                    _KERNEL=arclength._KERNEL)
     versions = [("this tree", current)]
     if args.numpy_form and current._KERNEL is not None:
         versions.append(("numpy form", load_numpy_form()))

@@ -21,7 +21,8 @@ import toolpath.arclength as arclength
 from tests.conftest import random_walk
 from tests.test_arclength import ref_length, ref_point_at
 from toolpath import arckernel
-from toolpath.arclength import ArcLength, sample_count, step_polyline
+from toolpath.arclength import ArcLength
+from toolpath.sampling import sample_count, step_polyline
 from toolpath.curve import Curve
 
 ROOT = Path(__file__).resolve().parent.parent

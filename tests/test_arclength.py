@@ -16,7 +16,10 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 from tests.conftest import SAMPLES, random_walk, run_cli
-from toolpath.arclength import ArcLength, compensated_cumsum, sample_count, sample_step, sample_tolerance
+from toolpath.arclength import ArcLength
+from toolpath.arcseries import compensated_cumsum
+from toolpath.chords import sample_tolerance
+from toolpath.sampling import sample_count, sample_step
 from toolpath.curve import Curve
 from toolpath.io import read_waypoints
 
@@ -242,7 +245,7 @@ def test_gauss_legendre_table_against_mpmath():
     (Newton on P₄₁ from Tricomi's initial guesses; w = 2 / ((1 − x²) P₄₁'(x)²)) and rounded to double:
     the table holds exactly those numbers."""
     mp = pytest.importorskip("mpmath")
-    from toolpath import arclength
+    from toolpath import arcseries
     mp.mp.dps = 40
     n = 41
     nodes, weights = [], []
@@ -260,8 +263,8 @@ def test_gauss_legendre_table_against_mpmath():
     assert abs(mp.fsum(weights) - 2) < mp.mpf(10) ** -35
     half = sorted((float(x) if abs(x) > mp.mpf(10) ** -30 else 0.0, float(w))
                   for x, w in zip(nodes, weights) if x > -mp.mpf(10) ** -30)
-    np.testing.assert_array_equal(arclength._GL_X, [x for x, _ in half])
-    np.testing.assert_array_equal(arclength._GL_W, [w for _, w in half])
+    np.testing.assert_array_equal(arcseries._GL_X, [x for x, _ in half])
+    np.testing.assert_array_equal(arcseries._GL_W, [w for _, w in half])
 
 
 @settings(max_examples=25, deadline=None)
@@ -334,7 +337,7 @@ def test_long_walk_step_spacing():
 
 def test_step_over_pieces_restarts_at_every_corner():
     """--step on a curve with breaks, streamed over small windows, equals each piece sampled alone."""
-    from toolpath.arclength import step_polyline
+    from toolpath.sampling import step_polyline
     P = random_walk(3000, 3, 100.0, seed=21)
     br = [1, 2, 400, 401, 1777, 2998]
     c = Curve(P, 0.5, breaks=br)
@@ -356,7 +359,7 @@ def test_step_pieces_whose_length_is_a_multiple_of_the_step():
     """Straight pieces 4 and 3 long at S = 0.5, between curved ones, streamed over 2-segment windows:
     their last multiple is their endpoint (kept once, with a last step of S), wherever the window and
     chunk boundaries fall; the other pieces are sampled as alone."""
-    from toolpath.arclength import step_polyline
+    from toolpath.sampling import step_polyline
     rng = np.random.default_rng(4)
     head = np.cumsum(rng.uniform(0.3, 1.0, (5, 2)), axis=0) - np.array([[0.0, 6.0]])
     head[-1] = [0.0, 0.0]

@@ -14,7 +14,9 @@ from scipy.optimize import brentq
 
 from tests.conftest import random_walk
 from tests.geometry_util import bezier_points
-from toolpath.arclength import ArcLength, sample_count, sample_path, sample_step, tolerance_polyline
+from toolpath.arclength import ArcLength
+from toolpath.chords import tolerance_polyline
+from toolpath.sampling import sample_count, sample_path, sample_step
 from toolpath.certify import certify
 from toolpath.curve import Curve
 

@@ -320,7 +320,7 @@ def test_cli_step_over_a_split_path_against_quadrature():
 
 @pytest.mark.parametrize("as_list", [True, False])
 def test_library_count_over_pieces_against_quadrature(as_list):
-    from toolpath.arclength import sample_path
+    from toolpath.sampling import sample_path
     P = np.loadtxt(_SPLIT.splitlines()[1:], delimiter=",")
     cert = certify(P, corners="split", overlaps="refine")
     assert cert.certified and cert.n_pieces == 3

@@ -11,6 +11,7 @@ import pytest
 from tests.conftest import random_walk
 from toolpath import pipeline
 from toolpath.path import Path
+from toolpath.sampling import sample_path
 from toolpath.errors import NotCertifiedError, UsageError
 from toolpath.waypoints import Waypoints
 
@@ -28,7 +29,7 @@ def spiral(n=400):
 
 def one_after_the_other(prep, corners, overlaps, **modes):
     cert = pipeline.certify_path(prep, corners, overlaps)
-    return cert, pipeline.sample_path(cert.path, **modes)
+    return cert, sample_path(cert.path, **modes)
 
 
 CASES = {
@@ -67,7 +68,7 @@ def test_refinement_changes_the_path_so_early_samples_would_be_wrong():
     prep = prepared(P, closed)
     cert, samples = pipeline.certify_and_sample(prep, corners, overlaps, step=0.37)
     assert cert.rounds > 0 and len(cert.path.points) > len(P)
-    as_given = pipeline.sample_path(Path(prep.waypoints.points, 0.5, False), step=0.37)
+    as_given = sample_path(Path(prep.waypoints.points, 0.5, False), step=0.37)
     got = samples()
     assert len(as_given.points) != len(got.points) or not np.array_equal(as_given.points, got.points)
 

@@ -11,8 +11,9 @@ import pytest
 from click.testing import CliRunner
 from scipy.integrate import quad
 
-from toolpath import arclength, pipeline
-from toolpath.arclength import sample_path, step_polyline, tolerance_polyline
+from toolpath import pipeline, sizes
+from toolpath.chords import tolerance_polyline
+from toolpath.sampling import sample_path, step_polyline
 from toolpath.cli import cli
 from toolpath.curve import Curve
 
@@ -54,7 +55,7 @@ def test_count_refused_at_once_with_its_number(no_certification, tmp_path):
 
 
 def test_step_refused_at_once_from_the_polygon(no_certification, monkeypatch):
-    monkeypatch.setattr(arclength, "_memory_available", lambda: float("inf"))    # the 10⁹ rule alone
+    monkeypatch.setattr(sizes, "_memory_available", lambda: float("inf"))    # the 10⁹ rule alone
     r = smooth("--step", "1e-9")
     assert r.exit_code == 2, r.output
     n = int(re.search(r"at least ([\d,]+) points", r.stderr).group(1).replace(",", ""))
@@ -64,7 +65,7 @@ def test_step_refused_at_once_from_the_polygon(no_certification, monkeypatch):
 
 
 def test_memory_limit_named(no_certification, monkeypatch):
-    monkeypatch.setattr(arclength, "_memory_available", lambda: 32e6)      # 32 MB: 10⁶ 2D points
+    monkeypatch.setattr(sizes, "_memory_available", lambda: 32e6)      # 32 MB: 10⁶ 2D points
     r = smooth("--count", "1000001")
     assert r.exit_code == 2 and "that fit in the memory available" in r.stderr, r.stderr
 
@@ -72,12 +73,12 @@ def test_memory_limit_named(no_certification, monkeypatch):
 def test_memory_reads_the_address_space_limit():
     import resource
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    free = arclength._memory_available()
+    free = sizes._memory_available()
     with open("/proc/self/statm") as f:
         used = int(f.read().split()[0]) * resource.getpagesize()
     resource.setrlimit(resource.RLIMIT_AS, (used + 100_000_000, hard))
     try:
-        assert arclength._memory_available() <= 100_000_000 < free
+        assert sizes._memory_available() <= 100_000_000 < free
     finally:
         resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
@@ -85,7 +86,7 @@ def test_memory_reads_the_address_space_limit():
 def test_step_window_counted_from_its_length(monkeypatch):
     """The curve through the corners of a square is 5% longer than the square: a step the polygon lets through is
     refused by the window's length, before its samples, with the exact count."""
-    monkeypatch.setattr(arclength, "MAX_SAMPLES", 1000)
+    monkeypatch.setattr(sizes, "MAX_SAMPLES", 1000)
     curve = Curve(np.array([[1.0, 0], [0, 1], [-1, 0], [0, -1]]), 0.5, closed=True)
     polygon, L = 4 * np.sqrt(2), quad_length(curve)
     S = polygon / 970                                                  # 970 by the polygon, 1019 by arc
@@ -97,7 +98,7 @@ def test_step_window_counted_from_its_length(monkeypatch):
 
 
 def test_tolerance_refused_from_its_optimum(monkeypatch):
-    monkeypatch.setattr(arclength, "MAX_SAMPLES", 200)
+    monkeypatch.setattr(sizes, "MAX_SAMPLES", 200)
     curve = Curve(np.loadtxt(CONTOUR, delimiter=",", skiprows=2), 0.5, closed=True)
     with pytest.raises(ValueError, match="a tolerance of 1e-06 would write"):
         tolerance_polyline(curve, 1e-6)

@@ -244,7 +244,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         return
     from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
-    from toolpath.arclength import size_refusal   # too many points: refused before any curve work
+    from toolpath.sizes import size_refusal   # too many points: refused before any curve work
     problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
     if problem:
         raise UsageError(problem)

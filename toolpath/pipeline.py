@@ -1,7 +1,8 @@
 """The one-way flow of ``toolpath smooth``: waypoints → pieces (Curves) → samples, plus the report.
 
-The CLI parses options and calls :func:`prepare`, :func:`certify_path` and :func:`sample_path` (or
-:func:`certify_and_sample`, which does both, side by side where it can); the library prints nothing:
+The CLI parses options and calls :func:`prepare`, :func:`certify_path` and
+:func:`toolpath.sampling.sample_path` (or :func:`certify_and_sample`, which does both, side by side where
+it can); the library prints nothing:
 warnings are collected in ``Prepared.warnings``.
 """
 
@@ -14,7 +15,11 @@ import numpy as np
 
 from toolpath.curve import Curve
 from toolpath.errors import InputError, UsageError
+from toolpath.sampling import sample_path
 from toolpath.waypoints import DEFAULT_MERGE_TOL, Merged, Waypoints, merge_duplicates
+
+__all__ = ["EARLY_SAMPLING_MAX", "Prepared", "Samples", "certify_and_sample", "certify_as_given", "certify_path",
+           "input_error", "prepare", "sample_pieces"]
 
 
 @dataclass
@@ -103,23 +108,9 @@ def certify_as_given(prep: Prepared, obstacles=None, clearance: float | None = N
     return _certify(prep, "report", "report")
 
 
-def sample_path(curves: list[Curve], count: int | None = None, step: float | None = None,
-                tolerance: float | None = None):
-    """Sample the pieces by arc length (``step``/``count``) or chord tolerance (the default): a
-    :class:`toolpath.arclength.Sampling` (``.pieces`` for the writers, ``.length``/``.samples`` for the
-    report). See :func:`toolpath.arclength.sample_path`."""
-    from toolpath.arclength import sample_path as _sample_path
-    try:
-        return _sample_path(curves, step=step, count=count, tolerance=tolerance)
-    except (UsageError, InputError):
-        raise
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-
-
 class Samples:
     """What :func:`certify_and_sample` hands back for the samples: call it for the
-    :class:`~toolpath.arclength.Sampling` of the certified path (or the error that sampling raised).
+    :class:`~toolpath.sampling.Sampling` of the certified path (or the error that sampling raised).
     ``used_early`` tells whether they were taken while the path was being certified."""
 
     def __init__(self, path, modes: dict, early: dict | None):
@@ -127,11 +118,16 @@ class Samples:
         self.used_early = early is not None
 
     def __call__(self):
-        if self._early is None:
-            return sample_path(self._path, **self._modes)
-        if "error" in self._early:
-            raise self._early["error"]
-        return self._early["sampling"]
+        try:
+            if self._early is None:
+                return sample_path(self._path, **self._modes)
+            if "error" in self._early:
+                raise self._early["error"]
+            return self._early["sampling"]
+        except (UsageError, InputError):
+            raise
+        except ValueError as exc:            # the sampler names the request: a usage error (exit 2)
+            raise UsageError(str(exc)) from None
 
 
 #: Waypoints up to which the path is sampled while it is certified. Both passes' memory is then held at
@@ -150,8 +146,8 @@ def _is_as_given(path, prep: Prepared) -> bool:
 def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "refine", obstacles=None,
                        clearance: float | None = None, **modes) -> tuple:
     """:func:`certify_path` and the samples of the certified path (``modes``: the keywords of
-    :func:`sample_path`): returns ``(cert, samples)``, ``samples()`` giving the
-    :class:`~toolpath.arclength.Sampling` or raising what sampling raised, so that the caller reports the
+    :func:`toolpath.sampling.sample_path`): returns ``(cert, samples)``, ``samples()`` giving the
+    :class:`~toolpath.sampling.Sampling` or raising what sampling raised, so that the caller reports the
     certificate first, as when the two run one after the other.
 
     Where the certified path is likely to be the path as given (no obstacles, no corner to split, at
@@ -195,8 +191,8 @@ def certify_and_sample(prep: Prepared, corners: str = "split", overlaps: str = "
 
 def sample_pieces(curves: list[Curve], count: int | None = None, step: float | None = None,
                   per_segment: int = 16) -> list[tuple[np.ndarray, bool]]:
-    """Sample every piece: ``count`` or ``step`` by arc length (:func:`sample_path`); otherwise
-    ``per_segment`` points per segment at uniform curve parameter (for pictures)."""
+    """Sample every piece: ``count`` or ``step`` by arc length (:func:`toolpath.sampling.sample_path`);
+    otherwise ``per_segment`` points per segment at uniform curve parameter (for pictures)."""
     if count is not None or step is not None:
         return sample_path(curves, count=count, step=step).pieces
     return [(c.sample_parameter(per_segment * c.n_segments + 1), c.closed) for c in curves]

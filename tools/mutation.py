@@ -81,10 +81,20 @@ TARGETS = {
                    "Obstacles.segment_distance", "_bisect", "check_clearance"],
         tests=["tests/test_mutation_guards_clearance.py"],
         env={}),
+    "arcwindow.py": dict(
+        functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],
+        tests=["tests/test_mutation_guards_arclength.py"],
+        env={"TOOLPATH_NO_KERNEL": "1"}),
     "arclength.py": dict(
-        functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton",
-                   "ArcLength.locate", "ArcLength.multiples", "sample_count", "sample_path",
-                   "tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds"],
+        functions=["ArcLength.locate", "ArcLength.multiples"],
+        tests=["tests/test_mutation_guards_arclength.py"],
+        env={"TOOLPATH_NO_KERNEL": "1"}),
+    "sampling.py": dict(
+        functions=["sample_count", "sample_path"],
+        tests=["tests/test_mutation_guards_arclength.py"],
+        env={"TOOLPATH_NO_KERNEL": "1"}),
+    "chords.py": dict(
+        functions=["tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds"],
         tests=["tests/test_mutation_guards_arclength.py"],
         env={"TOOLPATH_NO_KERNEL": "1"}),
 }

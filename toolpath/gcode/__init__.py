@@ -47,7 +47,7 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     if s.motion == "splines":
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
-        from toolpath.arclength import rounding_floor
+        from toolpath.chords import rounding_floor
         from toolpath.gcode.writer import MIN_ARC_RADIUS
         # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
         # fit fails by rounding alone, and the greedy fit crawls one sample at a time.

@@ -62,7 +62,7 @@ def dense_points(curve: Curve, eps: float) -> np.ndarray:
 
 def _sampler_points(curve: Curve, tol: float, sampler) -> np.ndarray:
     if sampler is None:
-        from toolpath.arclength import sample_tolerance as sampler
+        from toolpath.chords import sample_tolerance as sampler
     try:
         pts = sampler(curve, tol)
     except ValueError as exc:
@@ -81,7 +81,7 @@ def plan_lines(curve: Curve, tol: float, sampler=None, z: float = 0.0) -> Motion
 def plan_lines_pieces(curve: Curve, tol: float, z: float = 0.0) -> list[Motion]:
     """:func:`plan_lines` for every piece of a curve with breaks, placed all at once
     (:func:`toolpath.arclength.tolerance_polyline`; each corner is a vertex)."""
-    from toolpath.arclength import tolerance_polyline
+    from toolpath.chords import tolerance_polyline
     try:
         pts, u, _ = tolerance_polyline(curve, tol)
     except ValueError as exc:
