@@ -236,7 +236,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         outs.commit()
         return
     if timed:
-        from toolpath.keyframes import smooth_timed
+        from toolpath.cli_keyframes import smooth_timed
         smooth_timed(lambda message: warn(ctx, message), input, out, fmt, input_format, columns,
                      alpha, closed, time_column, rate, decimals, count, step, tolerance,
                      gcode_params=ctx.params)

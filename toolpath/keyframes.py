@@ -15,9 +15,11 @@ from __future__ import annotations
 import numpy as np
 
 from toolpath.curve import MAX_COORDINATE, Curve
-from toolpath.errors import InputError, UsageError
+from toolpath.errors import InputError
 
-#: Refuse to write more rows than this (a mistyped --rate).
+__all__ = ["MAX_ROWS", "check_alpha", "check_times", "keyframe_curve", "positions", "rate_times", "write_rows"]
+
+#: Refuse to write more rows than this (a mistyped rate).
 MAX_ROWS = 50_000_000
 
 
@@ -45,15 +47,21 @@ def check_times(times: np.ndarray, lines, source: str = "<input>") -> None:
                          "times must strictly increase (paper §7.1)", source, line(i))
 
 
+def check_alpha(alpha: float) -> None:
+    """α below ½ is refused (``ValueError`` naming ``alpha``): ``T(s)`` may then have an interior cusp and
+    not be invertible (§7.1)."""
+    if alpha < 0.5:
+        raise ValueError(f"alpha {alpha:g} < 0.5 is refused for timed keyframes: T(s) may have an "
+                         "interior cusp and not be invertible (paper §7.1); use alpha in [0.5, 1]")
+
+
 def keyframe_curve(times, values, alpha: float = 0.5) -> Curve:
     """The curve through (tᵢ, xᵢ) with knot spans |tᵢ₊₁ − tᵢ|^α (Eq. 1 on times only, §7.1)."""
     times = np.asarray(times, dtype=float)
     values = np.asarray(values, dtype=float)
     if values.ndim == 1:
         values = values[:, None]
-    if alpha < 0.5:
-        raise UsageError(f"--alpha {alpha:g} < 0.5 is refused for timed keyframes: T(s) may have an "
-                         "interior cusp and not be invertible (paper §7.1); use alpha in [0.5, 1]")
+    check_alpha(alpha)
     if len(times) < 2 or len(values) != len(times):
         raise ValueError("need at least 2 keyframes, one time per row")
     if np.any(np.diff(times) <= 0):
@@ -102,13 +110,13 @@ def positions(curve: Curve, query, max_iter: int = 100) -> np.ndarray:
 
 
 def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
-    """t₀, t₀ + 1/rate, … up to t₁, and t₁ itself when the rate does not land on it."""
+    """t₀, t₀ + 1/rate, … up to t₁, and t₁ itself when the rate does not land on it (``ValueError``
+    naming ``rate`` for a rate that is not positive, or that gives more than :data:`MAX_ROWS` rows)."""
     if not (rate > 0 and np.isfinite(rate)):
-        raise UsageError(f"--rate must be a positive number, got {rate}")
+        raise ValueError(f"rate must be a positive number, got {rate}")
     n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
     if n > MAX_ROWS:
-        raise UsageError(f"--rate {rate:g} over {t1 - t0:g} time units gives {n} rows, more than "
-                         f"{MAX_ROWS}")
+        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {n} rows, more than {MAX_ROWS}")
     tau = t0 + np.arange(n) / rate
     tau = tau[tau <= t1]
     if tau[-1] < t1 and (t1 - tau[-1]) > 1e-9 / rate:
@@ -128,54 +136,3 @@ def write_rows(stream, rows: np.ndarray, names, fmt: str, alpha: float, decimals
         write_json_doc(stream, {"alpha": alpha, "columns": list(names), "rows": rounded(rows, decimals)})
         return
     write_table(stream, rows, names, decimals)
-
-
-def smooth_timed(warn, input, output, to, input_format, columns, alpha, closed, time_column, rate,
-                 decimals, count=None, step=None, tolerance=None, gcode_params=None) -> None:
-    """``toolpath smooth --time-column NAME [--rate HZ]``: read, check, build, sample, write.
-
-    G-code output (``--to gcode`` or a G-code extension) follows the keyframe times with inverse-time
-    moves (G93, an F word per move), read from ``gcode_params`` (the command's G-code options)."""
-    import os
-
-    from toolpath.io import read_waypoints
-    from toolpath.io.output import atomic_output
-    from toolpath.waypoints import check_values
-    if time_column is None:
-        raise UsageError("--rate needs --time-column NAME (the keyframe times)")
-    if closed:
-        raise UsageError("--closed does not apply to timed keyframes (time does not wrap around)")
-    if count is not None or step is not None or tolerance is not None:
-        raise UsageError("--count, --step and --tolerance sample a path by length; timed keyframes are "
-                         "sampled in time: use --rate HZ")
-    fmt = to or ({".json": "json"}.get(os.path.splitext(output)[1].lower(), "csv")
-                 if output and output != "-" else "csv")
-    if fmt not in ("csv", "json", "gcode"):
-        raise UsageError(f"timed keyframes are written as csv, json or gcode, not {fmt}")
-    if not 0.0 <= alpha <= 1.0:
-        raise UsageError(f"--alpha must lie in [0, 1], got {alpha}")
-    if alpha < 0.5:
-        keyframe_curve([0.0, 1.0], [0.0, 0.0], alpha)         # raises the §7.1 refusal
-    wp = read_waypoints(input, input_format, columns, time_column)
-    for message in wp.warnings:
-        warn(message)
-    if wp.times is None:
-        raise UsageError(f"--time-column {time_column}: no time column was read")
-    check_values(wp)
-    check_times(wp.times, wp.lines, wp.source)
-    if len(wp.times) < 2:
-        raise InputError("timed keyframes need at least 2 rows", wp.source)
-    curve = keyframe_curve(wp.times, wp.points, alpha)
-    query = wp.times if rate is None else rate_times(wp.times[0], wp.times[-1], rate)
-    rows = positions(curve, query)
-    dim = wp.points.shape[1]
-    names = ["t"] + (list("xyz")[:dim] if dim <= 3 else [f"c{i}" for i in range(dim)])
-    if fmt == "gcode":
-        from toolpath.gcode.cli_glue import write_timed_output
-        if dim not in (2, 3):
-            raise UsageError("G-code needs 2 or 3 coordinates besides the time")
-        write_timed_output(gcode_params or {}, output, rows[:, 0], rows[:, 1:], wp.source,
-                           getattr(wp, "units", None), alpha)
-        return
-    with atomic_output(output) as stream:
-        write_rows(stream, rows, names, fmt, alpha, decimals)
