@@ -1,10 +1,13 @@
 /* Compiled kernel of toolpath.arclength: adaptive Gauss-Legendre panels of the speed and the bracketed
  * Newton inverse of the arc length (paper §7.2, "computed numerically").
  *
- * The algorithm is the one documented in toolpath/arclength.py (its numpy form is the fallback when this
- * file could not be compiled); the tables (nodes, weights, the values -> Chebyshev maps) come from there
- * through `Consts`, so there is one copy of every constant. Called through ctypes: this file is built as
- * an extension module only so that setuptools compiles it at install time; the module has no methods.
+ * The algorithm is the one documented in toolpath/arcseries.py and toolpath/arcwindow.py (its numpy form,
+ * the fallback when this file could not be compiled); the tables (nodes, weights, the values -> Chebyshev
+ * maps) and the tolerances (noise factor, split clamp, Newton tolerances) come from there through
+ * `Consts`, so there is one copy of every constant. Called through ctypes: this file is built as an
+ * extension module only so that setuptools compiles it at install time; the module has no methods.
+ * tp_sizeof/tp_offsetof give the layout of Consts and Panels as compiled: arckernel.py compares it with
+ * its ctypes Structures at load and refuses the library on any difference.
  *
  * Layouts (all C-contiguous doubles):
  *   coef   the power basis c0..c3 of the window's segments (a view of the curve's): coef[q*qstride + i*dim + c]
@@ -16,6 +19,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -69,6 +73,12 @@ typedef struct {
     int64_t max_depth;        /* ... or this deep */
     int64_t max_panels;       /* panels per segment at most */
     int64_t truncated;        /* terms of F in the first, cheap Newton step */
+    double noise;             /* the rounding level of the speed per unit of |d0| + |d1| + |d2| (64 eps) */
+    double split_lo, split_hi; /* an unresolved panel is split at its slowest node, kept in [lo, hi] of it */
+    double panel_rtol;        /* Newton residual tolerance relative to the panel length (1e-12) */
+    double tiny;              /* ... plus this (1e-300), so that it is never 0 */
+    double atol_rounding;     /* with atol: atol + this * panel length, the rounding level of F (8 eps) */
+    double bracket;           /* a bracket this narrow (relative, in x in [-1, 1]) is final (4 eps) */
 } Consts;
 
 /* One window of segments and its panels: the inputs coef..cap and h0, l0, base, the rest written by
@@ -96,10 +106,57 @@ typedef struct {
 /* Changed with every change of a signature or layout: arckernel.py refuses a library of another. */
 int64_t tp_abi(void)
 {
-    return 6;
+    return 7;
 }
 
-static const double EPS = 2.220446049250313e-16;
+/* The layout of Consts (which = 0) and Panels (which = 1) as compiled: tp_sizeof the struct's size,
+ * tp_field the name of its field k in the order of declaration and tp_offsetof its offset (NULL and -1
+ * past the last field, so that the field count is checked too). arckernel.check_layout compares them
+ * with its ctypes Structures before the library is used. */
+typedef struct {
+    const char *name;
+    int64_t offset;
+} Field;
+#define FIELD(S, f) {#f, (int64_t)offsetof(S, f)}
+static const Field CONSTS_FIELDS[] = {
+    FIELD(Consts, nodes), FIELD(Consts, panel_rows), FIELD(Consts, table_even), FIELD(Consts, table_odd),
+    FIELD(Consts, kx), FIELD(Consts, tail), FIELD(Consts, min_width), FIELD(Consts, max_depth),
+    FIELD(Consts, max_panels), FIELD(Consts, truncated), FIELD(Consts, noise), FIELD(Consts, split_lo),
+    FIELD(Consts, split_hi), FIELD(Consts, panel_rtol), FIELD(Consts, tiny), FIELD(Consts, atol_rounding),
+    FIELD(Consts, bracket)};
+static const Field PANELS_FIELDS[] = {
+    FIELD(Panels, coef), FIELD(Panels, qstride), FIELD(Panels, m), FIELD(Panels, dim), FIELD(Panels, K),
+    FIELD(Panels, cap), FIELD(Panels, P), FIELD(Panels, h0), FIELD(Panels, l0), FIELD(Panels, base),
+    FIELD(Panels, dc), FIELD(Panels, noise), FIELD(Panels, seglen), FIELD(Panels, shi), FIELD(Panels, slo),
+    FIELD(Panels, pseg), FIELD(Panels, pa), FIELD(Panels, pb), FIELD(Panels, plen), FIELD(Panels, phi),
+    FIELD(Panels, plo), FIELD(Panels, pv)};
+
+static const Field *field(int64_t which, int64_t k)
+{
+    int64_t n0 = (int64_t)(sizeof CONSTS_FIELDS / sizeof CONSTS_FIELDS[0]);
+    int64_t n1 = (int64_t)(sizeof PANELS_FIELDS / sizeof PANELS_FIELDS[0]);
+    if (k < 0)
+        return NULL;
+    return which == 0 ? (k < n0 ? CONSTS_FIELDS + k : NULL) : which == 1 ? (k < n1 ? PANELS_FIELDS + k : NULL)
+                                                                         : NULL;
+}
+
+int64_t tp_sizeof(int64_t which)
+{
+    return which == 0 ? (int64_t)sizeof(Consts) : which == 1 ? (int64_t)sizeof(Panels) : -1;
+}
+
+const char *tp_field(int64_t which, int64_t k)
+{
+    const Field *f = field(which, k);
+    return f ? f->name : NULL;
+}
+
+int64_t tp_offsetof(int64_t which, int64_t k)
+{
+    const Field *f = field(which, k);
+    return f ? f->offset : -1;
+}
 
 /* |C'| at the NN nodes of the panel [a, b] of segment i, re-expanded about the panel midpoint:
  * component k of C' is e0 + x (e1 + x e2) at node x. The node loop is innermost, so it runs on vector
@@ -243,7 +300,7 @@ int64_t tp_panels(Panels *W)
             n1 += d1 * d1;
             n2 += d2 * d2;
         }
-        W->noise[i] = (64.0 * EPS) * ((sqrt(n0) + sqrt(n1)) + sqrt(n2));
+        W->noise[i] = K->noise * ((sqrt(n0) + sqrt(n1)) + sqrt(n2));
     }
     for (int64_t i = 0; i < m; i++) {
         double noise = W->noise[i];
@@ -274,7 +331,7 @@ int64_t tp_panels(Panels *W)
                 for (int n = 1; n < NN; n++)
                     if (v[n] < v[best]) best = n;
                 double frac = 0.5 * (K->nodes[best] + 1.0);
-                frac = frac < 0.1 ? 0.1 : (frac > 0.9 ? 0.9 : frac);
+                frac = frac < K->split_lo ? K->split_lo : (frac > K->split_hi ? K->split_hi : frac);
                 double mid = a + (b - a) * frac;
                 sa[top] = mid; sb[top] = b; sd[top] = depth + 1; top++;
                 sa[top] = a; sb[top] = mid; sd[top] = depth + 1; top++;
@@ -349,7 +406,7 @@ static void build_table(const double *dc, int64_t dim, const double *noise, cons
         mono = kF[j] > mono ? kF[j] : mono;
         T[T_MONO + j] = mono;
     }
-    T[T_TOL] = 1e-12 * plen + noise[seg] * half + 1e-300;
+    T[T_TOL] = K->panel_rtol * plen + noise[seg] * half + K->tiny;
     /* |F''(x)| <= half^2 * max |C''| on the panel (C'' = d1 + 2 d2 t is linear: its largest length is at
      * an end): bounds the residual 1/2 F'' dx^2 that a Newton step leaves. */
     double qa = 0.0, qb = 0.0;
@@ -469,8 +526,8 @@ static void window_init(Window *W, const Panels *Pn, double atol, int64_t max_it
 
 /* Up to nb samples s + s_lo (pairs, from the window start) -> (segment, t); returns how many were
  * done (fewer when two panels of one block would share a cache slot). The residual of F(x) = r on the
- * panel is brought below tol = 1e-12 of the panel length (plus the rounding level of the speed) and,
- * when atol is finite, below atol + 8 eps * panel length. Newton steps leave the bracket [lo, hi] only
+ * panel is brought below tol = panel_rtol (1e-12) of the panel length (plus the rounding level of the
+ * speed) and, when atol is finite, below atol + atol_rounding (8 eps) * panel length. Newton steps leave the bracket [lo, hi] only
  * to become bisections, and iterations are capped at max_iter, so a vanishing speed (a cusp at
  * alpha != 1/2) can neither hang nor give NaN. */
 static int locate_block(Window *W, const double *s, const double *s_lo, int nb, int64_t *out_seg,
@@ -513,7 +570,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
         tol[j] = Tq[T_TOL];
         if (isfinite(W->atol))
         {
-            double cap = W->atol + 8.0 * EPS * W->plen[q];
+            double cap = W->atol + W->K->atol_rounding * W->plen[q];
             tol[j] = cap < tol[j] ? cap : tol[j];
         }
     }
@@ -555,7 +612,7 @@ static int locate_block(Window *W, const double *s, const double *s_lo, int nb, 
             double xn = clip(raw, -1.0, 1.0);
             int inside = isfinite(xn) && xn > lo && xn < hi;
             xj = inside ? xn : 0.5 * (lo + hi);
-            final = (inside && xn == raw && dx * dx * curv <= tol[j]) || (hi - lo) <= 4 * EPS;
+            final = (inside && xn == raw && dx * dx * curv <= tol[j]) || (hi - lo) <= W->K->bracket;
         }
         out_seg[j] = i + W->base;
         out_t[j] = a[j] + half[j] * (xj + 1.0);

@@ -4,6 +4,11 @@
 (setuptools builds it as an optional extension; without a C compiler the package installs without it and
 :mod:`toolpath.arclength` uses its numpy form of the same algorithm). ``TOOLPATH_NO_KERNEL=1`` forces the
 numpy form.
+
+The layout of the structures the C file takes (``Consts``, ``Panels``) is checked at load against the
+ctypes Structures here (:func:`check_layout`, from the sizes and offsets the library reports): a library
+that lays them out otherwise is refused, with a warning, and the numpy form is used, so that a layout
+change can never make the C code read the wrong memory.
 """
 
 from __future__ import annotations
@@ -11,10 +16,13 @@ from __future__ import annotations
 import ctypes
 import sys
 import threading
+import warnings
 
 import numpy as np
 
 from toolpath import compiled
+
+__all__ = ["ABI", "Kernel", "check_layout", "fold", "load"]
 
 _P = ctypes.c_void_p
 _I = ctypes.c_int64
@@ -23,7 +31,13 @@ _D = ctypes.c_double
 
 class _Consts(ctypes.Structure):
     _fields_ = [("nodes", _P), ("panel_rows", _P), ("table_even", _P), ("table_odd", _P), ("kx", _P),
-                ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I)]
+                ("tail", _D), ("min_width", _D), ("max_depth", _I), ("max_panels", _I), ("truncated", _I),
+                ("noise", _D), ("split_lo", _D), ("split_hi", _D), ("panel_rtol", _D), ("tiny", _D),
+                ("atol_rounding", _D), ("bracket", _D)]
+
+
+# The scalars of `Consts` after the tables, in its order: the keywords of Kernel and load.
+_SCALARS = [name for name, _ in _Consts._fields_[5:]]
 
 
 # The arrays of `Panels` in the C file, in the order of its fields, with their lengths in doubles for m
@@ -40,7 +54,7 @@ class _Panels(ctypes.Structure):
                 ("h0", _D), ("l0", _D), ("base", _I)] + [(name, _P) for name in _PARTS]
 
 
-ABI = 6                               # tp_abi() of the C file this module calls
+ABI = 7                               # tp_abi() of the C file this module calls
 NODES = 41                            # NN in the C file
 TABLE_SHAPES = [(NODES,), (NODES, 4), (NODES, 48), (8,)]        # nodes, panel_rows, table_rows, kx
 FOLDED = 32                           # TU in the C file: columns of the folded table maps
@@ -69,6 +83,32 @@ def fold(table_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(even), np.ascontiguousarray(odd)
 
 
+def check_layout(lib, structure: type[ctypes.Structure], which: int) -> str | None:
+    """Why ``structure`` is not laid out as the library compiled its struct number ``which`` (0
+    ``Consts``, 1 ``Panels``; from ``tp_sizeof``, ``tp_field`` and ``tp_offsetof``), or None when the
+    size, the field count and every field's name and offset agree."""
+    lib.tp_sizeof.restype = lib.tp_offsetof.restype = _I
+    lib.tp_field.restype = ctypes.c_char_p
+    lib.tp_sizeof.argtypes = [_I]
+    lib.tp_field.argtypes = lib.tp_offsetof.argtypes = [_I, _I]
+    name, fields = structure.__name__, structure._fields_
+    size = lib.tp_sizeof(which)
+    if size != ctypes.sizeof(structure):
+        return f"{name} is {ctypes.sizeof(structure)} bytes here, {size} in the library"
+    for k, (field, _) in enumerate(fields):
+        theirs = lib.tp_field(which, k)
+        if theirs is None:
+            return f"{name} has {len(fields)} fields here, {k} in the library"
+        if theirs.decode() != field:
+            return f"{name}.{field} is field {k} here, {theirs.decode()} is in the library"
+        offset, ours = lib.tp_offsetof(which, k), getattr(structure, field).offset
+        if offset != ours:
+            return f"{name}.{field} is at byte {ours} here, {offset} in the library"
+    if lib.tp_field(which, len(fields)) is not None:
+        return f"{name} has more fields in the library than the {len(fields)} here"
+    return None
+
+
 def _ptr(a: np.ndarray) -> int:
     """The address of a contiguous array's data: through the buffer protocol where the array is writable
     and not empty (0.3 µs), else by ``a.ctypes`` (1 µs)."""
@@ -81,8 +121,7 @@ def _ptr(a: np.ndarray) -> int:
 class Kernel:
     """The C functions with the constants of :mod:`toolpath.arclength` bound (kept alive here)."""
 
-    def __init__(self, lib, *, nodes, panel_rows, table_rows, kx, tail, min_width, max_depth, max_panels,
-                 truncated):
+    def __init__(self, lib, *, nodes, panel_rows, table_rows, kx, max_panels, **scalars):
         arrays = [np.ascontiguousarray(a, dtype=float) for a in (nodes, panel_rows, table_rows, kx)]
         if [a.shape for a in arrays] != TABLE_SHAPES:
             raise ValueError("arc-length tables do not match the compiled kernel")
@@ -90,7 +129,10 @@ class Kernel:
         if not np.array_equal(nodes, -nodes[::-1]):
             raise ValueError("the compiled kernel needs nodes symmetric about 0")
         self._arrays = [nodes, panel_rows, *fold(table_rows), kx]
-        self._consts = _Consts(*map(_ptr, self._arrays), tail, min_width, max_depth, max_panels, truncated)
+        scalars["max_panels"] = max_panels
+        if sorted(scalars) != sorted(_SCALARS):
+            raise ValueError(f"the compiled kernel takes the constants {', '.join(_SCALARS)}")
+        self._consts = _Consts(*map(_ptr, self._arrays), *(scalars[name] for name in _SCALARS))
         self._consts_at = ctypes.addressof(self._consts)
         self.max_panels = max_panels
         lib.tp_panels.restype = _I
@@ -200,6 +242,14 @@ class _Window:
 
 
 def load(**constants) -> Kernel | None:
-    """The compiled kernel with ``constants`` bound, or None (not built, or TOOLPATH_NO_KERNEL=1)."""
+    """The compiled kernel with ``constants`` bound, or None (not built, TOOLPATH_NO_KERNEL=1, or its
+    structures laid out otherwise than here: then with a warning)."""
     lib = compiled.library("_arckernel", "tp_abi", ABI, "the numpy arc-length code")
-    return None if lib is None else Kernel(lib, **constants)
+    if lib is None:
+        return None
+    problem = check_layout(lib, _Consts, 0) or check_layout(lib, _Panels, 1)
+    if problem:
+        warnings.warn(f"toolpath: the compiled arc-length kernel does not match toolpath/arckernel.py "
+                      f"({problem}); using the numpy arc-length code")
+        return None
+    return Kernel(lib, **constants)

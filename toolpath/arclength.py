@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from toolpath import arckernel
-from toolpath.arcseries import (_EPS, _KX, _MAX_DEPTH, _MAX_PANELS, _MIN_WIDTH, _NODES, _TAIL, _TEST,
+from toolpath.arcseries import (_ATOL_ROUNDING, _BRACKET, _KX, _MAX_DEPTH, _MAX_PANELS, _MIN_WIDTH,
+                                _NODES, _NOISE, _PANEL_RTOL, _SPLIT_HI, _SPLIT_LO, _TAIL, _TEST, _TINY,
                                 _TRUNCATED, _VALUES_TO_F, _VALUES_TO_KF, _WEIGHTS, _derivative_coefficients,
                                 _two_diff, _two_product)
 from toolpath.arcwindow import _CompiledWindow, _Window
@@ -22,11 +23,14 @@ from toolpath.sizes import sample_limit, size_problem
 
 __all__ = ["ArcLength"]
 
-# The compiled form of _panels and _Window (toolpath/_arckernel.c), None where it was not built.
-_KERNEL = arckernel.load(nodes=_NODES, panel_rows=np.column_stack([_TEST, _WEIGHTS]),
+# The tables and tolerances the compiled kernel takes (in its Consts): the numpy form's own.
+_KERNEL_CONSTANTS = dict(nodes=_NODES, panel_rows=np.column_stack([_TEST, _WEIGHTS]),
                          table_rows=np.hstack([_VALUES_TO_F, _VALUES_TO_KF[:, 1:-1]]), kx=_KX,
-                         tail=_TAIL, min_width=_MIN_WIDTH, max_depth=_MAX_DEPTH,
-                         max_panels=_MAX_PANELS, truncated=_TRUNCATED)
+                         tail=_TAIL, min_width=_MIN_WIDTH, max_depth=_MAX_DEPTH, max_panels=_MAX_PANELS,
+                         truncated=_TRUNCATED, noise=_NOISE, split_lo=_SPLIT_LO, split_hi=_SPLIT_HI,
+                         panel_rtol=_PANEL_RTOL, tiny=_TINY, atol_rounding=_ATOL_ROUNDING, bracket=_BRACKET)
+# The compiled form of _panels and _Window (toolpath/_arckernel.c), None where it was not built.
+_KERNEL = arckernel.load(**_KERNEL_CONSTANTS)
 
 
 # --- the arc-length function ----------------------------------------------------------------------
@@ -163,7 +167,7 @@ class ArcLength:
             return _CompiledWindow(coef, start, _KERNEL, h0, l0)
         dc = _derivative_coefficients(coef)                                         # (3, k, d)
         # Rounding level of Q: ε·(|d₀| + |d₁| + |d₂|)², the scale below which v carries no information.
-        noise = 64 * _EPS * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
+        noise = _NOISE * np.sqrt(np.einsum("kij,kij->ki", dc, dc)).sum(axis=0)
         return _Window(np.ascontiguousarray(dc.transpose(0, 2, 1)), noise, start, h0, l0)  # (3, d, k)
 
     def locate(self, s, s_lo=None) -> tuple[np.ndarray, np.ndarray]:

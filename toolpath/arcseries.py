@@ -96,6 +96,14 @@ _CHEAP_STEPS = 1                       # Newton steps on the truncated series
 _MIN_WIDTH = 2.0 ** -48                # a panel narrower than this (of a segment) is accepted as it is
 _MAX_DEPTH = 400                       # splits by at least 0.9 reach _MIN_WIDTH within 317 levels
 _TAIL = 1e-11                          # relative size of the last Chebyshev coefficients of the speed
+# The tolerances of the panels and of the inverse, one copy: the numpy form uses them from here, the
+# compiled kernel receives them in its Consts (toolpath/arckernel.py), so no literal of them is in C.
+_NOISE = 64 * _EPS                     # rounding level of the speed per unit of |d₀| + |d₁| + |d₂|
+_SPLIT_LO, _SPLIT_HI = 0.1, 0.9        # an unresolved panel is split at its slowest node, within these
+_PANEL_RTOL = 1e-12                    # Newton residual tolerance relative to the panel length …
+_TINY = 1e-300                         # … plus this, so that it is never 0
+_ATOL_ROUNDING = 8 * _EPS              # an absolute tolerance is never below this × the panel length
+_BRACKET = 4 * _EPS                    # a Newton bracket this narrow (of x ∈ [−1, 1]) is final
 
 
 def _clenshaw_rows(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -181,7 +189,7 @@ def _panels(dc: np.ndarray, noise: np.ndarray, seg: np.ndarray):
             break
         bad = ~ok
         ab, bb = a[bad], b[bad]
-        frac = np.clip(0.5 * (_NODES[v[bad].argmin(axis=1)] + 1.0), 0.1, 0.9)
+        frac = np.clip(0.5 * (_NODES[v[bad].argmin(axis=1)] + 1.0), _SPLIT_LO, _SPLIT_HI)
         mid = ab + (bb - ab) * frac
         local = np.concatenate([local[bad], local[bad]])
         a, b = np.concatenate([ab, mid]), np.concatenate([mid, bb])

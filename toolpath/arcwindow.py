@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from toolpath.arcseries import (_BUILD_CHUNK, _CHEAP_STEPS, _EPS, _KNOTS, _KX, _TRUNCATED, _VALUES_TO_F,
-                                _VALUES_TO_KF, _VALUES_TO_KV, _WEIGHTS, _clenshaw_rows, _panels,
-                                _two_diff, _two_product, compensated_cumsum)
+from toolpath.arcseries import (_ATOL_ROUNDING, _BRACKET, _BUILD_CHUNK, _CHEAP_STEPS, _KNOTS, _KX,
+                                _PANEL_RTOL, _TINY, _TRUNCATED, _VALUES_TO_F, _VALUES_TO_KF, _VALUES_TO_KV,
+                                _WEIGHTS, _clenshaw_rows, _panels, _two_diff, _two_product,
+                                compensated_cumsum)
 
 __all__: list[str] = []       # the windows are ArcLength's (toolpath.arclength)
 
@@ -80,7 +81,7 @@ class _Window:
         # Where each knot interval starts inside its panel. F of the series may dip by its (tiny) error
         # where the speed nearly vanishes: the running maximum keeps the starts sorted.
         self._kmono = np.maximum.accumulate(kF[:, :-1], axis=1)
-        self._ptol = 1e-12 * self._plen + self._noise[self._lseg] * half + 1e-300
+        self._ptol = _PANEL_RTOL * self._plen + self._noise[self._lseg] * half + _TINY
         # |F''(x)| = half²·|C'·C''|/|C'| ≤ half²·max |C''| on the panel (C'' = d₁ + 2d₂t is linear in t,
         # so its largest length is at an end): bounds the residual ½F''·dx² left by a Newton step.
         d1, d2 = np.take(dc[1], self._lseg, axis=1), np.take(dc[2], self._lseg, axis=1)  # (dim, P)
@@ -173,7 +174,7 @@ class _Window:
         F = np.take(self._fT, p, axis=1)                      # (N+2, k)
         tol, a, half, curv = self._ptol[p], self._pa[p], self._half[p], self._pcurv[p]
         if np.isfinite(atol):                                # never below the rounding level of F
-            tol = np.minimum(tol, atol + 8 * _EPS * self._plen[p])
+            tol = np.minimum(tol, atol + _ATOL_ROUNDING * self._plen[p])
         dc = np.take(self._dc, self._lseg[p], axis=2)         # (3, d, k)
 
         def speed(d, ti):                                     # |C'(t)|, d: (3, dim, k)
@@ -240,7 +241,7 @@ class _Window:
                 final = (xn == raw) & (dx * dx * curv[act] <= tol[act])
             inside = np.isfinite(xn) & (xn > lo[act]) & (xn < hi[act])
             xs[act] = np.where(inside, xn, 0.5 * (lo[act] + hi[act]))
-            narrow = ((hi[act] - lo[act]) <= 4 * _EPS) | (inside & final)
+            narrow = ((hi[act] - lo[act]) <= _BRACKET) | (inside & final)
             act = act[~narrow]
             if not len(act):
                 break
