@@ -196,14 +196,14 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         outs.commit()
         return
     if timed:
-        from toolpath.keyframes import smooth_timed
+        from toolpath.cli_keyframes import smooth_timed
         smooth_timed(lambda message: warn(ctx, message), input, out, fmt, input_format, columns,
                      alpha, closed, time_column, rate, decimals, count, step, tolerance,
                      gcode_params=ctx.params)
         outs.commit()
         return
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
-    from toolpath.arclength import size_refusal   # too many points: refused before any curve work
+    from toolpath.sizes import size_refusal   # too many points: refused before any curve work
     problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
     if problem:
         raise UsageError(problem)
