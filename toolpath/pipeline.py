@@ -19,7 +19,7 @@ from toolpath.sampling import sample_path
 from toolpath.waypoints import DEFAULT_MERGE_TOL, Merged, Waypoints, merge_duplicates
 
 __all__ = ["EARLY_SAMPLING_MAX", "Prepared", "Samples", "certify_and_sample", "certify_as_given", "certify_path",
-           "input_error", "prepare", "sample_pieces"]
+           "prepare", "sample_pieces"]
 
 
 @dataclass
