@@ -72,9 +72,9 @@ def write_curve(ctx, prep, fmt, outs, out, report, *, corners, overlaps, obs, cl
         finish(outs, report, cert, prep, motion=motion_report)
         return
     if fmt == "bezier":
-        from toolpath.io.polyline import write_bezier
+        from toolpath.io.bezier import write_bezier
         with atomic_output(out) as stream:
-            write_bezier(stream, cert.pieces, decimals)
+            write_bezier(stream, cert.path, decimals)         # window by window: never the whole curve
         finish(outs, report, cert, prep)
         return
     bar = progress.for_cli(bool(quiet))

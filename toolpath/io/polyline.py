@@ -5,6 +5,8 @@ writes them as one continuous polyline (the shared corner once) and JSON keeps t
 Numbers are written in the shortest form that reads back to the same double (formatted by orjson, about
 five times faster than Python's repr: at 10⁶ points the writer was most of ``smooth --step``'s time),
 unless ``decimals`` fixes them; a non-finite value is a bug and is refused before anything is written.
+Every writer writes as it goes, :data:`CHUNK` rows at a time: the text of the whole output (hundreds of
+megabytes at 10⁶ points) is never held at once, and any chunk size gives the same bytes.
 """
 
 from __future__ import annotations
@@ -12,13 +14,16 @@ from __future__ import annotations
 import numpy as np
 import orjson
 
-__all__ = ["AXES", "joined", "rounded", "write_bezier", "write_csv", "write_json", "write_json_doc",
-           "write_polyline_csv", "write_svg", "write_table"]
+__all__ = ["AXES", "CHUNK", "check_finite", "joined", "json_value", "rounded", "write_csv", "write_json",
+           "write_json_doc", "write_json_items", "write_polyline_csv", "write_svg", "write_table"]
 
 AXES = ("x", "y", "z")
+#: Rows formatted at once by every writer (``chunk=None``): some megabytes of text.
+CHUNK = 1 << 16
 
 
-def _finite(arrays) -> None:
+def check_finite(arrays) -> None:
+    """Refuse (ValueError) a non-finite number in any of ``arrays``: a bug upstream, never written."""
     for a in arrays:
         if not np.isfinite(a).all():
             raise ValueError("refusing to write a non-finite coordinate")
@@ -58,21 +63,21 @@ def _fixed_rows(rows: list, dim: int, decimals: int) -> list[str]:
     return [",".join(format(v, fmt) for v in r) for r in rows]
 
 
-def write_csv(stream, pieces, decimals: int | None = None, chunk: int = 200_000) -> None:
+def write_csv(stream, pieces, decimals: int | None = None, chunk: int | None = None) -> None:
     write_polyline_csv(stream, joined(pieces), decimals, chunk)
 
 
-def write_polyline_csv(stream, points: np.ndarray, decimals: int | None = None, chunk: int = 200_000) -> None:
+def write_polyline_csv(stream, points: np.ndarray, decimals: int | None = None, chunk: int | None = None) -> None:
     """One polyline as CSV under the header x,y(,z)."""
     dim = points.shape[1]
     write_table(stream, points, AXES[:dim] if dim <= 3 else [f"c{i}" for i in range(dim)], decimals, chunk)
 
 
 def write_table(stream, points: np.ndarray, names, decimals: int | None = None,
-                chunk: int = 200_000) -> None:
+                chunk: int | None = None) -> None:
     """Rows of ``points`` as CSV under the header ``names``, in chunks."""
-    _finite([points])
-    dim = points.shape[1]
+    check_finite([points])
+    dim, chunk = points.shape[1], chunk or CHUNK
     stream.write(",".join(names) + "\n")
     for start in range(0, len(points), chunk):
         rows = points[start:start + chunk] + 0.0      # -0.0 + 0.0 is 0.0: no "-0.0" in the output
@@ -95,52 +100,78 @@ def write_json_doc(stream, doc) -> None:
     stream.write("\n")
 
 
-def write_json(stream, pieces, alpha: float, decimals: int | None = None) -> None:
-    _finite(p for p, _ in pieces)
-    doc = {"alpha": alpha,
-           "pieces": [{"closed": bool(c), "points": rounded(p, decimals)} for p, c in pieces]}
-    write_json_doc(stream, doc)
+def json_value(value) -> str:
+    """One value as compact JSON text, numbers in shortest round-trip form (as :func:`write_json_doc`)."""
+    return orjson.dumps(value, option=orjson.OPT_SERIALIZE_NUMPY).decode("ascii")
 
 
-def write_bezier(stream, curves, decimals: int | None = None) -> None:
-    """``{"alpha", "pieces": [{"closed", "segments": [[B0, B1, B2, B3], …]}]}`` (DESIGN.md)."""
-    _finite(c.bezier for c in curves)
-    doc = {"alpha": curves[0].alpha if curves else None,
-           "pieces": [{"closed": bool(c.closed), "segments": rounded(c.bezier, decimals)} for c in curves]}
-    write_json_doc(stream, doc)
+def write_json_items(stream, rows: np.ndarray, decimals: int | None = None, chunk: int | None = None,
+                     sep: bool = False) -> bool:
+    """The items of ``rows`` (a float array, along its first axis) as the comma-separated inside of a JSON
+    array, formatted ``chunk`` items at a time (``rounded`` to ``decimals`` first); ``sep``: an item was
+    written before, so a comma comes first. orjson formats each number on its own, so a chunk's text
+    ``[a,b]`` without its brackets is exactly its part of the whole array's text. Returns whether an
+    item has now been written (the next call's ``sep``)."""
+    chunk = chunk or CHUNK
+    for start in range(0, len(rows), chunk):
+        text = orjson.dumps(rounded(rows[start:start + chunk], decimals), option=orjson.OPT_SERIALIZE_NUMPY)
+        stream.write(("," if sep else "") + text[1:-1].decode("ascii"))
+        sep = True
+    return sep
 
 
-def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float = 800.0) -> None:
-    """An SVG picture of the polyline (x right, y up), scaled to fit ``size`` pixels."""
-    _finite(p for p, _ in pieces)
+def write_json(stream, pieces, alpha: float, decimals: int | None = None, chunk: int | None = None) -> None:
+    """``{"alpha", "pieces": [{"closed", "points": [[x, y], …]}]}`` on one line, written as it goes."""
+    check_finite(p for p, _ in pieces)
+    stream.write('{"alpha":' + json_value(alpha) + ',"pieces":[')
+    for i, (p, closed) in enumerate(pieces):
+        stream.write(("," if i else "") + '{"closed":' + json_value(bool(closed)) + ',"points":[')
+        write_json_items(stream, p, decimals, chunk)
+        stream.write("]}")
+    stream.write("]}\n")
+
+
+def write_svg(stream, pieces, waypoints: np.ndarray | None = None, size: float = 800.0,
+              chunk: int | None = None) -> None:
+    """An SVG picture of the polyline (x right, y up), scaled to fit ``size`` pixels, written as it goes."""
+    chunk = chunk or CHUNK
+    check_finite(p for p, _ in pieces)
     drawn = [p[:, :2] for p, _ in pieces] + ([np.asarray(waypoints, float)[:, :2]]
                                             if waypoints is not None and len(waypoints) else [])
-    allpts = np.concatenate(drawn)
+    drawn = [d for d in drawn if len(d)]
     # Everything drawn (the waypoints too) is fitted into the picture, in coordinates divided by a power
     # of two above their magnitude: differences cannot overflow at 1e308, and a picture of one point (a
     # --count 2 of a closed path) or of points that differ by rounding only is centred, never scaled to
-    # infinity.
-    big = float(np.abs(allpts).max()) if len(allpts) else 0.0
+    # infinity. Bounds array by array: all points are never copied into one.
+    big = max((float(np.abs(d).max()) for d in drawn), default=0.0)
     unit = 2.0 ** np.ceil(np.log2(big)) if big > 0 else 1.0
-    lo, hi = allpts.min(axis=0) / unit, allpts.max(axis=0) / unit
-    extent = float((hi - lo).max()) if len(allpts) else 0.0
+    if drawn:
+        lo = np.min([d.min(axis=0) for d in drawn], axis=0) / unit
+        hi = np.max([d.max(axis=0) for d in drawn], axis=0) / unit
+    else:
+        lo = hi = np.zeros(2)
+    extent = float((hi - lo).max()) if drawn else 0.0
     margin = 0.05 * size
     scale = (size - 2 * margin) / extent if extent > 1e-12 else 0.0
     centre = np.where(scale > 0, 0.0, 0.5 * (size - 2 * margin))
 
-    def xy(p):
+    def xy(p):                 # pixels x, y, x, y, … as Python floats: one %-format takes them all
         q = (p[:, :2] / unit - lo) * scale + centre
-        return np.column_stack([q[:, 0] + margin, size - margin - q[:, 1]])
+        return tuple(np.column_stack([q[:, 0] + margin, size - margin - q[:, 1]]).ravel().tolist())
 
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{size:.0f}" height="{size:.0f}" '
-           f'viewBox="0 0 {size:.0f} {size:.0f}">',
-           '<rect width="100%" height="100%" fill="white"/>']
+    stream.write(f'<svg xmlns="http://www.w3.org/2000/svg" width="{size:.0f}" height="{size:.0f}" '
+                 f'viewBox="0 0 {size:.0f} {size:.0f}">\n'
+                 '<rect width="100%" height="100%" fill="white"/>\n')
     for p, closed in pieces:
-        coords = " ".join(f"{x:.3f},{y:.3f}" for x, y in xy(p))
         tag = "polygon" if closed else "polyline"
-        out.append(f'<{tag} points="{coords}" fill="none" stroke="#1f5fbf" stroke-width="1.5"/>')
+        stream.write(f'<{tag} points="')
+        for start in range(0, len(p), chunk):
+            rows = p[start:start + chunk]
+            stream.write((" " if start else "") + (" ".join(["%.3f,%.3f"] * len(rows)) % xy(rows)))
+        stream.write('" fill="none" stroke="#1f5fbf" stroke-width="1.5"/>\n')
     if waypoints is not None and len(waypoints):
-        for x, y in xy(np.asarray(waypoints, float)):
-            out.append(f'<circle cx="{x:.3f}" cy="{y:.3f}" r="2.5" fill="#c0392b"/>')
-    out.append("</svg>")
-    stream.write("\n".join(out) + "\n")
+        waypoints = np.asarray(waypoints, float)
+        for start in range(0, len(waypoints), chunk):
+            rows = waypoints[start:start + chunk]
+            stream.write(('<circle cx="%.3f" cy="%.3f" r="2.5" fill="#c0392b"/>\n' * len(rows)) % xy(rows))
+    stream.write("</svg>\n")
