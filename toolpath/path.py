@@ -4,9 +4,9 @@ A :class:`~toolpath.curve.Curve` of 10⁷ segments holds its Bézier points, edg
 about 2 GB in 3D. A :class:`Path` keeps only the waypoints and builds the curve one *window* of
 segments at a time (``Curve(lead=, trail=)``: the real neighbours at the window's ends, so every segment
 is the one the whole curve would have), for the passes that can stream — certification
-(:mod:`toolpath.certify`) and arc-length sampling (:mod:`toolpath.arclength`). Consumers that need the
-curve at once (Bézier and G-code output, pictures) ask for :meth:`Path.curve`. A path of at most one
-window is that one curve, so short paths pay nothing.
+(:mod:`toolpath.certify`), arc-length sampling (:mod:`toolpath.arclength`) and Bézier output
+(:mod:`toolpath.io.bezier`). Consumers that need the curve at once (G-code output, pictures) ask for
+:meth:`Path.curve`. A path of at most one window is that one curve, so short paths pay nothing.
 """
 
 from __future__ import annotations
