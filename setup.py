@@ -1,5 +1,5 @@
-"""The optional C kernels of toolpath.arclength, toolpath.certify and toolpath.motion.feed (the rest is
-in pyproject.toml)."""
+"""The optional C kernels of toolpath.arclength, toolpath.certify, toolpath.motion.feed and
+toolpath.gcode.arcfit (the rest is in pyproject.toml)."""
 from setuptools import Extension, setup
 
 # sqrt without the errno branch, so that the node loops vectorize (GCC 12 ignores the file's own
@@ -9,4 +9,5 @@ ARC_FLAGS = ["-fno-math-errno"]
 setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True,
                              extra_compile_args=ARC_FLAGS),
                    Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True),
-                   Extension("toolpath._feedkernel", ["toolpath/_feedkernel.c"], optional=True)])
+                   Extension("toolpath._feedkernel", ["toolpath/_feedkernel.c"], optional=True),
+                   Extension("toolpath._arcfit", ["toolpath/_arcfit.c"], optional=True)])

@@ -18,8 +18,8 @@ from toolpath.curve import Curve, join_pieces
 from toolpath.errors import UsageError
 from toolpath.gcode.numfmt import check_writable
 from toolpath.gcode.dialects import DIALECT_NAMES, DIALECTS, Dialect, get_dialect
-from toolpath.gcode.motion import (Motion, dense_points, plan_arcs, plan_lines, plan_lines_pieces, plan_splines,
-                                   plan_timed)
+from toolpath.gcode.arcfit import plan_arcs, plan_arcs_pieces
+from toolpath.gcode.motion import Motion, dense_points, plan_lines, plan_lines_pieces, plan_splines, plan_timed
 from toolpath.gcode.writer import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
                                    GcodeSettings, check_motion_supported, render, write_program)
 
@@ -51,14 +51,14 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
         from toolpath.gcode.writer import MIN_ARC_RADIUS
         # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
         # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
-        floor = max((rounding_floor(c.points) for c in curves), default=0.0)
+        floor = rounding_floor(np.concatenate([c.points for c in curves])) if curves else 0.0
         if tol / 16 < floor:
             raise UsageError(f"--tolerance {s.tolerance:g} is below what --arcs can fit on coordinates of "
                              f"this magnitude (at least {16 * floor * s.tolerance / tol:.3g}); use a "
                              "larger --tolerance")
         # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
-        return [plan_arcs(c, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
-                          radius_tol=ARC_RADIUS_TOL[s.units]) for c in curves]
+        return plan_arcs_pieces(curves, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
+                                radius_tol=ARC_RADIUS_TOL[s.units])
     if s.motion == "lines":
         whole = join_pieces(curves) if sampler is None and len(curves) > 1 else None
         if whole is not None:                   # all pieces placed at once
