@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT))
 from toolpath.curve import Curve  # noqa: E402
 from toolpath.gcode import GcodeSettings, Motion, render_curves  # noqa: E402
 from toolpath.gcode.motion import LINE  # noqa: E402
-from toolpath.gcode.writer import _body, _table  # noqa: E402
+from toolpath.gcode.movetext import Body, move_table  # noqa: E402
 from toolpath.gcode.dialects import get_dialect  # noqa: E402
 
 
@@ -65,7 +65,7 @@ def throughput(k: int, repeat: int = 3) -> None:
     t_ours = t_plain = float("inf")
     for _ in range(repeat):                 # best of `repeat`: the machine may be busy with other work
         t0 = time.perf_counter()
-        ours = _body(_table([motion], s), s, get_dialect("linuxcnc"))
+        ours = Body(move_table([motion], s), s, get_dialect("linuxcnc")).text()
         t_ours = min(t_ours, time.perf_counter() - t0)
         t0 = time.perf_counter()
         plain = fstring_body(P, s.feed)

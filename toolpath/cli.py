@@ -14,7 +14,7 @@ import click
 
 from toolpath import pipeline
 from toolpath.errors import NotCertifiedError, ToolpathError, UsageError
-from toolpath.gcode.cli_glue import gcode_options
+from toolpath.gcode.cli_glue import check_before_planning, gcode_options
 from toolpath.io import INPUT_FORMATS, read_waypoints
 from toolpath.io.output import STDOUT, Outputs, atomic_output
 from toolpath.motion.cli_trajectory import output_kind, smooth_trajectory, trajectory_options
@@ -244,6 +244,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         return
     from toolpath import progress
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
+    check_before_planning(fmt, prep, gcode, tolerance, decimals)   # e.g. --safe-z below the waypoints
     from toolpath.arclength import size_refusal   # too many points: refused before any curve work
     problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
     if problem:

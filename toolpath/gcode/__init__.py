@@ -20,8 +20,9 @@ from toolpath.gcode.numfmt import check_writable
 from toolpath.gcode.dialects import DIALECT_NAMES, DIALECTS, Dialect, get_dialect
 from toolpath.gcode.arcfit import plan_arcs, plan_arcs_pieces
 from toolpath.gcode.motion import Motion, dense_points, plan_lines, plan_lines_pieces, plan_splines, plan_timed
-from toolpath.gcode.writer import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
-                                   GcodeSettings, check_motion_supported, render, write_program)
+from toolpath.gcode.settings import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
+                                     MIN_ARC_RADIUS, GcodeSettings, check_motion_supported)
+from toolpath.gcode.writer import check_safe_z_reach, render, write_program
 
 __all__ = ["ARC_RADIUS_TOL", "DEFAULT_FEED", "DEFAULT_PLUNGE", "DEFAULT_SAFE_Z", "DIALECTS",
            "DIALECT_NAMES", "Dialect", "GcodeSettings", "Motion", "dense_points", "get_dialect", "plan",
@@ -33,7 +34,9 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     """Motion plans for the pieces, in the program's units (curves must already be in them)."""
     s = settings.resolved()
     check_motion_supported(s)
-    # Fail fast, before any planning: the curve lies in the hull of its Bézier control points.
+    # Fail fast, before any planning: a safe Z below the waypoints (the curve passes through them) ...
+    check_safe_z_reach(max((float(c.points[:, 2].max()) for c in curves if c.dim == 3), default=0.0), s)
+    # ... and coordinates too large to print (the curve lies in the hull of its Bézier control points).
     check_writable(max((float(np.abs(c.bezier).max()) for c in curves), default=0.0), s.decimals)
     tol = s.path_tolerance                      # the tolerance less the controller's blending
     budget = tol - s.print_error
@@ -48,7 +51,6 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
         from toolpath.arclength import rounding_floor
-        from toolpath.gcode.writer import MIN_ARC_RADIUS
         # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
         # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
         floor = rounding_floor(np.concatenate([c.points for c in curves])) if curves else 0.0

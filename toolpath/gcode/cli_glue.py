@@ -15,6 +15,8 @@ import numpy as np
 from toolpath.curve import Curve
 from toolpath.errors import UsageError
 from toolpath.gcode.dialects import DIALECT_NAMES
+from toolpath.gcode.settings import GcodeSettings
+from toolpath.gcode.writer import check_safe_z_reach
 
 GCODE_EXTENSIONS = (".nc", ".ngc", ".gcode", ".tap")
 
@@ -90,7 +92,6 @@ def read_text_options(opts: dict) -> None:
 
 
 def settings_from(opts: dict, tolerance, decimals, input_units: str | None, header: dict):
-    from toolpath.gcode.writer import GcodeSettings
     if opts["arcs"] and opts["splines"]:
         raise UsageError("--arcs and --splines exclude each other")
     units = opts["units"] or input_units or "mm"
@@ -118,26 +119,44 @@ def scale_curves(curves: list[Curve], factor: float) -> list[Curve]:
     return [Curve(c.points * factor, c.alpha, c.closed) for c in curves]
 
 
+def _unit_factor(input_units: str | None, units: str) -> float:
+    """Program units per input unit (input of unknown units is taken as mm)."""
+    return {("mm", "in"): 1 / 25.4, ("in", "mm"): 25.4}.get((input_units or "mm", units), 1.0)
+
+
+def check_before_planning(fmt: str, prep, opts: dict, tolerance=None, decimals=None) -> None:
+    """Refuse, from the waypoints alone and before any curve work, a G-code run that cannot succeed
+    (fail fast, issue 19): a ``--safe-z`` below the path (:func:`toolpath.gcode.writer.check_safe_z_reach`).
+    Nothing to do for other outputs."""
+    if fmt != "gcode":
+        return
+    wp = prep.waypoints
+    s = settings_from(opts, tolerance, decimals, wp.units, {})
+    P = wp.points
+    top = float(P[:, 2].max()) * _unit_factor(wp.units, s.units) if P.shape[1] == 3 and len(P) else 0.0
+    check_safe_z_reach(top, s)
+
+
 def write_gcode_output(output, prep, curves, opts: dict, tolerance=None, decimals=None,
                        certification=None, machine=None) -> dict | None:
-    """Plan, render (everything checked first) and write the program atomically.
+    """Plan, check everything, then write the program atomically, a chunk of moves at a time.
 
     With a ``machine`` (:class:`toolpath.motion.Machine`) the fastest program it runs within the
     tolerance is written (:mod:`toolpath.motion.choose`) and its ``motion`` report returned."""
-    from toolpath.gcode import render_curves
+    from toolpath.gcode import plan, render_curves, write_program
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
     header = {"input": wp.source, "waypoints": len(wp), "pieces": len(curves), "closed": prep.closed,
               "alpha": prep.alpha, "certification": certification}
     s = settings_from(opts, tolerance, decimals, wp.units, header)
-    factor = {("mm", "in"): 1 / 25.4, ("in", "mm"): 25.4}.get((wp.units or "mm", s.units), 1.0)
-    scaled = scale_curves(curves, factor)
-    motion = None
+    scaled = scale_curves(curves, _unit_factor(wp.units, s.units))
     if machine is None:
-        text = render_curves(scaled, s)
-    else:
-        from toolpath.motion.choose import fastest
-        text, motion = fastest(lambda settings: render_curves(scaled, settings), s, machine, wp.source)
+        pieces = plan(scaled, s)
+        with atomic_output(output) as stream:
+            write_program(stream, pieces, s)
+        return None
+    from toolpath.motion.choose import fastest
+    text, motion = fastest(lambda settings: render_curves(scaled, settings), s, machine, wp.source)
     with atomic_output(output) as stream:
         stream.write(text)
     return motion
@@ -157,7 +176,7 @@ def write_timed_output(params: dict, output, times, positions, source: str = "<i
         raise UsageError("timed keyframes are written as G93 G1 moves; --arcs/--splines do not apply")
     header = {"input": source, "waypoints": len(positions), "alpha": alpha, "certification": certification}
     s = settings_from(opts, params.get("tolerance"), params.get("decimals"), input_units, header)
-    factor = {("mm", "in"): 1 / 25.4, ("in", "mm"): 25.4}.get((input_units or "mm", s.units), 1.0)
+    factor = _unit_factor(input_units, s.units)
     text = render_timed(np.asarray(times, float), np.asarray(positions, float) * factor, s)
     with atomic_output(output) as stream:
         stream.write(text)
