@@ -38,25 +38,32 @@ class MoveTable:
 
 
 def _concat(pieces: list[Motion]):
-    kinds, ends, centres, ctrls, invs, stops, tends = [], [], [], [], [], [], []
+    """The pieces' moves one after the other (arrays that no piece has are None: no memory for them)."""
     timed = any(p.inverse_feed is not None for p in pieces)
+    arcs = any(p.center is not None for p in pieces)
+    splines = any(p.ctrl is not None for p in pieces)
+    kinds, ends, centres, ctrls, invs, stops, tends = [], [], [], [], [], [], []
+
+    def extras(k, centre=None, ctrl=None, inv=None, t_end=None):
+        if arcs:
+            centres.append(centre if centre is not None else np.full((k, 2), np.nan))
+        if splines:
+            ctrls.append(ctrl if ctrl is not None else np.full((k, 4), np.nan))
+        if timed:
+            invs.append(inv if inv is not None else np.full(k, np.nan))
+            tends.append(t_end if t_end is not None else np.full(k, np.nan))
+
     prev_end = None
     for p in pieces:
         k = len(p)
         if prev_end is not None and not np.array_equal(p.start, prev_end):
             kinds.append(np.array([LINE], np.int8))          # join pieces that do not meet exactly
             ends.append(p.start[None])
-            centres.append(np.full((1, 2), np.nan))
-            ctrls.append(np.full((1, 4), np.nan))
-            invs.append(np.full(1, np.nan))
-            tends.append(np.full(1, np.nan))
+            extras(1)
             stops.append(np.zeros(1, bool))
         kinds.append(p.kind)
         ends.append(p.end)
-        centres.append(p.center if p.center is not None else np.full((k, 2), np.nan))
-        ctrls.append(p.ctrl if p.ctrl is not None else np.full((k, 4), np.nan))
-        invs.append(p.inverse_feed if p.inverse_feed is not None else np.full(k, np.nan))
-        tends.append(p.t_end if p.t_end is not None else np.full(k, np.nan))
+        extras(k, p.center, p.ctrl, p.inverse_feed, p.t_end)
         stop = np.zeros(k, bool)
         if k:
             stop[-1] = True
@@ -64,9 +71,9 @@ def _concat(pieces: list[Motion]):
         prev_end = p.end[-1] if k else p.start
     stop = np.concatenate(stops)
     stop[-1:] = False                                        # the path's own end is followed by a retract
-    return (pieces[0].start, np.concatenate(kinds), np.concatenate(ends), np.concatenate(centres),
-            np.concatenate(ctrls), np.concatenate(invs) if timed else None, stop,
-            np.concatenate(tends) if timed else None)
+    return (pieces[0].start, np.concatenate(kinds), np.concatenate(ends),
+            np.concatenate(centres) if arcs else None, np.concatenate(ctrls) if splines else None,
+            np.concatenate(invs) if timed else None, stop, np.concatenate(tends) if timed else None)
 
 
 def move_table(pieces: list[Motion], s: GcodeSettings) -> MoveTable:
@@ -83,14 +90,15 @@ def move_table(pieces: list[Motion], s: GcodeSettings) -> MoveTable:
     if not keep.all():
         # A move that prints as no move at all is dropped (an arc would become a full circle).
         stop_shift = stop.copy()
-        kind, end, centre, ctrl, stop = kind[keep], end[keep], centre[keep], ctrl[keep], stop_shift[keep]
-        inv = None if inv is None else inv[keep]
+        kind, end, stop = kind[keep], end[keep], stop_shift[keep]
+        centre, ctrl, inv = (None if a is None else a[keep] for a in (centre, ctrl, inv))
         q = np.vstack([q[:1], q[1:][keep]])
     k = len(kind)
+    if ((kind == LINE) | (kind == DWELL)).all():             # no I J P Q words: zeros of no memory
+        none = np.broadcast_to(np.zeros(2, np.int64), (k, 2))
+        return MoveTable(kind, q, none, none, inv, stop, t_end)
     ij = np.zeros((k, 2), np.int64)
     pq = np.zeros((k, 2), np.int64)
-    if ((kind == LINE) | (kind == DWELL)).all():
-        return MoveTable(kind, q, ij, pq, inv, stop, t_end)
     S = q[:-1].astype(float) * unit
     E = q[1:].astype(float) * unit
     arc = (kind == CW) | (kind == CCW)
