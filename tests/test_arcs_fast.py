@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from tests.conftest import SAMPLES, run_cli
 from tests.gcode_util import need_rs274, rs274
 from tests.test_gcode_rs274 import bernstein, check_both_ways
 from toolpath import pipeline
@@ -110,3 +111,25 @@ def test_arcs_cost_at_most_twice_lines_on_a_rough_3d_walk():
     t_arcs = _best(lambda: render_curves(pieces, arcs))
     t_lines = _best(lambda: render_curves(pieces, lines))
     assert t_arcs <= 2.0 * t_lines, (t_arcs, t_lines)
+
+
+def test_the_numpy_form_writes_the_same_program(monkeypatch, tmp_path):
+    """The command line without the kernel (TOOLPATH_NO_KERNEL=1) writes the same bytes."""
+    if not arcfit.kernel_available():
+        pytest.skip("the arc-fit kernel is not built")
+    args = ["smooth", SAMPLES / "ompl_window3d_prm_raw.txt", "--safe-z", "300", "--arcs", "--tolerance",
+            "0.05", "-q"]
+    assert run_cli(*args, "-o", tmp_path / "c.nc").returncode == 0
+    monkeypatch.setenv("TOOLPATH_NO_KERNEL", "1")
+    assert run_cli(*args, "-o", tmp_path / "numpy.nc").returncode == 0
+    fast, slow = (tmp_path / "c.nc").read_bytes(), (tmp_path / "numpy.nc").read_bytes()
+    assert fast == slow and fast.count(b"G2") + fast.count(b"G3") > 10
+
+
+def test_a_stale_kernel_is_not_used(monkeypatch):
+    from toolpath import compiled
+    if arcfit.kernel_available():
+        with pytest.warns(UserWarning, match="out of date"):
+            assert compiled.library("_arcfit", "tp_arcfit_abi", arcfit.ABI + 1, "x") is None
+    monkeypatch.setenv("TOOLPATH_NO_KERNEL", "1")
+    assert compiled.library("_arcfit", "tp_arcfit_abi", arcfit.ABI, "x") is None
