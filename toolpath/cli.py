@@ -17,7 +17,7 @@ from toolpath.cli_common import load, load_clearance, open_outputs, warn
 from toolpath.cli_plot import plot_input
 from toolpath.cli_smooth import OUTPUT_FORMATS, output_format, write_curve
 from toolpath.errors import ToolpathError, UsageError
-from toolpath.gcode.cli_glue import gcode_options
+from toolpath.gcode.cli_glue import check_before_planning, gcode_options
 from toolpath.io import INPUT_FORMATS
 from toolpath.io.output import STDOUT
 from toolpath.motion.cli_trajectory import output_kind, smooth_trajectory, trajectory_options
@@ -203,6 +203,7 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
         outs.commit()
         return
     prep = load(ctx, input, input_format, columns, alpha, closed, merge_tol)
+    check_before_planning(fmt, prep, gcode, tolerance, decimals)   # e.g. --safe-z below the waypoints
     from toolpath.sizes import size_refusal   # too many points: refused before any curve work
     problem = size_refusal(prep.waypoints.points, closed, step, count) if fmt in ("csv", "json", "svg") else None
     if problem:
