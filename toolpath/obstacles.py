@@ -64,26 +64,27 @@ def segment_segment_sq(P0, P1, Q0, Q1):
     """Squared distance between segments ``P0→P1`` and ``Q0→Q1`` (all (N, 3)).
 
     The minimum is attained either with an endpoint of one segment (four point–segment distances) or at
-    interior points of both, where the common perpendicular of the two lines meets them; the latter is a
-    candidate only where both line parameters fall in [0, 1]. Parallel segments attain it at an endpoint.
+    an interior point ``P(s)`` of the first, on the common perpendicular of the two lines; that candidate
+    is the distance of ``P(s)`` to the second segment (a distance between real points, never below the
+    minimum). Parallel segments attain it at an endpoint.
+
+    Near-parallel pairs decide soundness here: with ``n = u × v``, ``s = ((Q0 − P0) × v)·n / |n|²`` is
+    accurate to about eps/sin θ, and ``P(s)`` moves only ``sin θ`` across the other line per unit of
+    ``s``, so the candidate is right to about eps·|P0 − Q0|. (The textbook ``a·c − b²`` form, with a
+    cut-off at ``1e-12·a·c``, overestimated skew segments 1e-5 apart in 10 by up to 1e-5.)
     """
     d = np.minimum(np.minimum(point_segment_sq(P0, Q0, Q1), point_segment_sq(P1, Q0, Q1)),
                    np.minimum(point_segment_sq(Q0, P0, P1), point_segment_sq(Q1, P0, P1)))
     u = P1 - P0
     v = Q1 - Q0
-    w = P0 - Q0
-    a, b, c = _dot(u, u), _dot(u, v), _dot(v, v)
-    du, dv = _dot(u, w), _dot(v, w)
-    den = a * c - b * b
-    ok = den > 1e-12 * a * c
-    safe = np.where(ok, den, 1.0)
-    s = (b * dv - c * du) / safe
-    t = (a * dv - b * du) / safe
-    inner = ok & (s > 0) & (s < 1) & (t > 0) & (t < 1)
+    n = np.cross(u, v)
+    den = _dot(n, n)
+    ok = den > 0
+    s = _dot(np.cross(Q0 - P0, v), n) / np.where(ok, den, 1.0)
+    inner = ok & (s > 0) & (s < 1)
     if inner.any():
         i = np.flatnonzero(inner)
-        D = w[i] + s[i, None] * u[i] - t[i, None] * v[i]
-        d[i] = np.minimum(d[i], _dot(D, D))
+        d[i] = np.minimum(d[i], point_segment_sq(P0[i] + s[i, None] * u[i], Q0[i], Q1[i]))
     return d
 
 
