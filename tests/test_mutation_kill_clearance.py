@@ -88,3 +88,123 @@ def test_segment_distances_exact_on_random_and_degenerate_pairs():
     got = np.sqrt(ob.segment_segment_sq(p0, p1, q0, q1))
     want = np.array([_exact_segment_distance(*x) for x in zip(p0, p1, q0, q1)])
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13)
+
+
+# --- certify_with_clearance: its decisions (refine, refuse, give up, inside) ---------------------------
+def _box(lo, hi):
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    V = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], dtype=float)
+    F = [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5),
+         (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)]
+    return V[np.array(F)]
+
+
+def _box_distance(P, lo, hi):
+    """Distance of points to the surface of an axis-aligned box, by its formula (no triangles)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    out = np.maximum(np.maximum(lo - P, P - hi), 0)
+    outside = np.sqrt((out ** 2).sum(axis=1))
+    inside = np.min(np.concatenate([P - lo, hi - P], axis=1), axis=1)
+    return np.where((out > 0).any(axis=1), outside, inside)
+
+
+def _dense_points(cert, per=400):
+    from tests.geometry_util import bezier_points
+    pts = [bezier_points(c.bezier, per).reshape(-1, c.dim) for c in cert.pieces]
+    P = np.concatenate(pts)
+    return np.c_[P, np.zeros(len(P))] if P.shape[1] == 2 else P
+
+
+def _prep(points, closed=False):
+    from toolpath.pipeline import prepare
+    from toolpath.waypoints import Waypoints
+    return prepare(Waypoints(np.asarray(points, float)), 0.5, closed)
+
+
+OVERSHOOT = [(0, 0, 0), (10, 0, 0), (10.5, 12, 0), (12, 24, 0)]
+BLOCK = ((3, -8, -5), (9.5, -2.05, 5))
+
+
+def test_refinement_until_clear_against_the_box_formula():
+    import pytest
+
+    from toolpath.errors import NotCertifiedError
+    C = 2.0
+    obs = ob.Obstacles(_box(*BLOCK), ["block"], watertight=[True])
+    prep = _prep(OVERSHOOT)
+    # As given (check): the plain curve dips below C — the summary says so, nothing is raised.
+    cert0, s0 = ob.certify_with_clearance(prep, obs, C, "report", "report", refine=False)
+    true0 = _box_distance(_dense_points(cert0), *BLOCK).min()
+    assert true0 < C and s0["certified"] is False and s0["segments_not_certified"]
+    assert s0["inserted_points"] == 0 and s0["refinement_rounds"] == 0
+    assert s0["min_measured"] >= true0 - 1e-9 and s0["min_measured"] < C
+    # Refined: clear by the box formula, every waypoint kept in order, the refined segments named.
+    cert, s = ob.certify_with_clearance(prep, obs, C)
+    true = _box_distance(_dense_points(cert), *BLOCK).min()
+    assert s["certified"] is True and true >= C and s["min_lower_bound"] <= true + 1e-9
+    assert s["inserted_points"] > 0 and s["refinement_rounds"] >= 1 and s["segments_refined"]
+    assert cert.clearance is s and s["inside"] == [] and s["meshes"] == ["block"]
+    P = cert.path.points
+    kept = [i for i, p in enumerate(P) if any(np.array_equal(p, q) for q in np.asarray(OVERSHOOT, float))]
+    assert len(kept) == len(OVERSHOOT) and kept == sorted(kept)
+    assert len(P) >= len(OVERSHOOT) + s["inserted_points"]          # (certify may refine overlaps too)
+    assert sorted(w for w in cert.point_origin if w >= 0) == [0, 1, 2, 3]
+    # No rounds allowed: the same path is refused, naming the segment and the rounds.
+    with pytest.raises(NotCertifiedError, match=r"not certified after 0 refinement rounds"):
+        ob.certify_with_clearance(prep, obs, C, max_rounds=0)
+    # One round more than it needs is as good as many.
+    cert2, s2 = ob.certify_with_clearance(prep, obs, C, max_rounds=s["refinement_rounds"])
+    assert s2["certified"] and s2["inserted_points"] == s["inserted_points"]
+    with pytest.raises(NotCertifiedError):
+        ob.certify_with_clearance(prep, obs, C, max_rounds=s["refinement_rounds"] - 1)
+
+
+def test_edges_too_close_are_refused_and_counted():
+    import pytest
+
+    from toolpath.errors import NotCertifiedError, UsageError
+    lo, hi = (4, 1.5, -1), (6, 3, 1)
+    boxes = [(lo, hi), ((14, 1.7, -1), (16, 3, 1)), ((24, 1.8, -1), (26, 3, 1))]
+    T = np.concatenate([_box(*x) for x in boxes])
+    pts = [(0, 0, 0), (10, 0, 0), (20, 0.3, 0), (30, 0, 0)]
+    # The polygon edges' distances by the box formula on dense edge points: three edges closer than C.
+    s = np.linspace(0, 1, 20001)[:, None]
+    P = np.asarray(pts, float)
+    edge = [min(_box_distance(P[i] + s * (P[i + 1] - P[i]), *x).min() for x in boxes) for i in range(3)]
+    assert all(e < 2.0 for e in edge) and int(np.argmin(edge)) == 0
+    with pytest.raises(NotCertifiedError) as e:
+        ob.certify_with_clearance(_prep(pts), ob.Obstacles(T, ["b"], watertight=[True]), 2.0)
+    assert (f"polygon segment 0 from waypoint 0 to waypoint 1 is {min(edge):.6g} from b, closer than the required "
+            f"clearance 2 (2 more segments too close)") in str(e.value)
+    two = ob.Obstacles(T[:24], ["b", "c"], np.repeat([0, 1], 12), [True, True])
+    with pytest.raises(NotCertifiedError, match=r"is 1\.5 from the obstacles, closer .* \(1 more segment too close\)"):
+        ob.certify_with_clearance(_prep(pts[:3]), two, 2.0)
+    obs = ob.Obstacles(_box(lo, hi), ["b"], watertight=[True])
+    with pytest.raises(NotCertifiedError) as e:
+        ob.certify_with_clearance(_prep(pts[:2]), obs, 2.0)
+    assert str(e.value).endswith("is 1.5 from b, closer than the required clearance 2")
+    # Where the edges clear C the same path is certified; below the distance it is too.
+    cert, s = ob.certify_with_clearance(_prep(pts[:2]), obs, 1.4)
+    assert s["certified"] and s["inserted_points"] == 0 and s["min_edge_distance"] == pytest.approx(1.5)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(UsageError):
+            ob.certify_with_clearance(_prep(pts[:2]), obs, bad)
+
+
+def test_a_path_inside_a_watertight_box_is_refused_and_reported():
+    import pytest
+
+    from toolpath.errors import NotCertifiedError
+    lo, hi = (-50, -50, -50), (50, 50, 50)
+    pts = [(0, 0, 0), (10, 0, 0), (10, 10, 5)]
+    obs = ob.Obstacles(_box(lo, hi), ["big"], watertight=[True])
+    assert _box_distance(np.asarray(pts, float), lo, hi).min() > 2          # clear of the surface, inside
+    with pytest.raises(NotCertifiedError, match=r"inside obstacle mesh big \(waypoint 0\)"):
+        ob.certify_with_clearance(_prep(pts), obs, 2.0)
+    cert, s = ob.certify_with_clearance(_prep(pts), obs, 2.0, "report", "report", refine=False)
+    assert s["inside"] == [{"mesh": "big", "waypoint": 0, "piece": 0}] and s["certified"] is False
+    # The same triangles as an open surface: no inside, clear, certified.
+    cert, s = ob.certify_with_clearance(_prep(pts), ob.Obstacles(_box(lo, hi), ["big"]), 2.0)
+    assert s["inside"] == [] and s["certified"] is True
