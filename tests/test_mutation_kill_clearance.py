@@ -208,3 +208,55 @@ def test_a_path_inside_a_watertight_box_is_refused_and_reported():
     # The same triangles as an open surface: no inside, clear, certified.
     cert, s = ob.certify_with_clearance(_prep(pts), ob.Obstacles(_box(lo, hi), ["big"]), 2.0)
     assert s["inside"] == [] and s["certified"] is True
+
+
+def test_thin_triangles_at_small_scales_keep_their_face():
+    """Triangles of aspect 1e-7 at sizes 1e-6..1e3 (coordinates in the ordinary frame, not rescaled):
+    a segment through an interior point is at distance 0, a point above one at its height — which the
+    edges alone (a relative face cut-off gone absolute) would overestimate by a third of the width."""
+    rng = np.random.default_rng(12)
+    for scale in (1e-6, 1e-3, 1.0, 1e3):
+        n = 200
+        A = rng.normal(size=(n, 3)) * scale
+        B = A + rng.normal(size=(n, 3)) * scale
+        u = B - A
+        side = np.cross(u, rng.normal(size=(n, 3)))
+        side /= np.linalg.norm(side, axis=1)[:, None]
+        L = np.linalg.norm(u, axis=1)[:, None]
+        C = A + 0.5 * u + 1e-7 * L * side                      # width 1e-7·|AB| at the middle
+        X = (A + B + C) / 3                                     # interior: barycentric (⅓, ⅓, ⅓)
+        nrm = np.cross(u, side)
+        nrm /= np.linalg.norm(nrm, axis=1)[:, None]             # the face normal (side ⊥ u)
+        h = 1e-7 * L                                           # as high as the triangle is wide
+        through = np.sqrt(ob.segment_triangle_sq(X - h * nrm, X + h * nrm, A, B, C))
+        assert np.all(through == 0), scale
+        above = np.sqrt(ob.segment_triangle_sq(X + h * nrm, X + h * nrm, A, B, C))
+        # (the rounding of C tilts the face by up to ~1e-9 at 1e-6, moving the foot by ~1e-3 of h)
+        np.testing.assert_allclose(above, h[:, 0], rtol=1e-2)      # edges alone: √(1 + 1/9)·h
+
+
+def _point_chord(p, a, b):
+    """Distance of points to segments, by the projection clamped to the segment (rows)."""
+    d = b - a
+    t = np.clip(((p - a) * d).sum(1) / (d * d).sum(1), 0, 1)
+    return np.linalg.norm(p - a - t[:, None] * d, axis=1)
+
+
+def test_control_distance_bounds_the_piece_and_is_the_control_points_distance():
+    """e of a Bézier piece is max(dist(Q₁, chord), dist(Q₂, chord)) — at any magnitude (the exactly
+    scaled frame where squares would overflow or underflow) — and every point of the piece, by de
+    Casteljau, lies within e of its chord (what the dense clearance check rests on)."""
+    from tests.geometry_util import bezier_points
+    rng = np.random.default_rng(21)
+    Q = rng.normal(size=(300, 4, 3))
+    Q[:100, 2] = Q[:100, 3] + 0.1 * rng.normal(size=(100, 3))      # Q₂ the far one for some, Q₁ for others
+    Q[100:200, 1] = Q[100:200, 0] + 0.1 * rng.normal(size=(100, 3))
+    want = np.maximum(_point_chord(Q[:, 1], Q[:, 0], Q[:, 3]), _point_chord(Q[:, 2], Q[:, 0], Q[:, 3]))
+    assert (_point_chord(Q[:100, 1], Q[:100, 0], Q[:100, 3]) > want[:100] - 1e-15).all()
+    assert (_point_chord(Q[100:200, 2], Q[100:200, 0], Q[100:200, 3]) > want[100:200] - 1e-15).all()
+    for scale in (1.0, 2.0 ** 600, 2.0 ** -600, 1e150, 1e-200):
+        e = ob._control_distance(Q * scale)
+        np.testing.assert_allclose(e, want * scale, rtol=1e-12)
+    X = bezier_points(Q, 64)
+    d = _point_chord(X.reshape(-1, 3), np.repeat(Q[:, 0], 65, 0), np.repeat(Q[:, 3], 65, 0)).reshape(300, 65)
+    assert np.all(d.max(axis=1) <= ob._control_distance(Q) + 1e-12)
