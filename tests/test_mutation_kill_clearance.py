@@ -260,3 +260,53 @@ def test_control_distance_bounds_the_piece_and_is_the_control_points_distance():
     X = bezier_points(Q, 64)
     d = _point_chord(X.reshape(-1, 3), np.repeat(Q[:, 0], 65, 0), np.repeat(Q[:, 3], 65, 0)).reshape(300, 65)
     assert np.all(d.max(axis=1) <= ob._control_distance(Q) + 1e-12)
+
+
+def _dense_box_distance(curve, boxes, per=400):
+    from tests.geometry_util import bezier_points
+    X = bezier_points(ob.lift3(curve.bezier.reshape(-1, curve.dim)).reshape(-1, 4, 3), per)
+    d = np.min([_box_distance(X.reshape(-1, 3), *b) for b in boxes], axis=0)
+    return d.reshape(X.shape[:2]).min(axis=1)
+
+
+def test_limits_of_the_dense_check_leave_segments_undecided_never_certified(monkeypatch):
+    """With the subdivision depth or the number of pieces cut down, what the check cannot decide is not
+    certified: the overshooting segment (its ends ≥ C away, its middle below C by the box formula) and a
+    straight run exactly C from a box face (undecidable at any depth) come out not certified."""
+    from toolpath.curve import Curve
+    C = 2.0
+    straight = Curve(np.array([[0.0, 50, 0], [1, 50, 0], [2, 50, 0], [3, 50, 0]]))
+    dip = Curve(np.asarray(OVERSHOOT, float))
+    boxes = [BLOCK, ((-1, 52, -1), (4, 53, 1))]
+    T = np.concatenate([_box(*b) for b in boxes])
+    obs = ob.Obstacles(T)
+    true = np.concatenate([_dense_box_distance(straight, boxes), _dense_box_distance(dip, boxes)])
+    assert np.allclose(true[:3], C) and true[3] < C - 0.05 and np.all(true[4:] > C)
+    ends = _box_distance(ob.lift3(dip.bezier[:, [0, 3]].reshape(-1, 3)), *BLOCK)
+    assert np.all(ends >= C)                                        # only the middle of segment 3 dips
+    monkeypatch.setattr(ob, "MAX_DEPTH", 8)        # (the straight run is cut to the full depth: 2^18 pieces)
+    full = ob.check_clearance([straight, dip], obs, C)
+    assert not full.ok[3] and np.all(full.ok[4:])
+    for depth, pieces in [(0, 1 << 21), (1, 1 << 21), (3, 1 << 21), (8, 3), (8, 4), (8, 7)]:
+        monkeypatch.setattr(ob, "MAX_DEPTH", depth)
+        monkeypatch.setattr(ob, "MAX_PIECES", pieces)
+        chk = ob.check_clearance([straight, dip], obs, C)
+        assert np.all(true[chk.ok] >= C - 1e-12), (depth, pieces)   # certified ⇒ really clear
+        assert not chk.ok[3] and not chk.certified
+        assert chk.failed.tolist() == np.flatnonzero(~chk.ok).tolist()
+        assert full.by_bound.any() and np.all(chk.ok[full.by_bound])   # decided by the bound: unaffected
+        # Lower bounds are proven where certified; elsewhere the smallest distance seen, never above
+        # the segment's end points (a measured curve point) nor below the real curve.
+        assert np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)
+        assert np.all(chk.lower[~chk.ok] >= true[~chk.ok] - 1e-9)
+
+
+def test_a_segment_whose_line_but_not_itself_meets_the_face():
+    """Both end points above the face (heights 0.5 and 0.8): the line through them meets the triangle,
+    the segment does not; its distance is the lower end point's height (the face's plane z = 0)."""
+    tri = [np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0.0, 1, 0]])]
+    for k in (1.0, 3.0, 0.2):                                          # the normal's length k² varies
+        A, B, C = (k * t for t in tri)
+        P0, P1 = k * np.array([[0.2, 0.2, 0.5]]), k * np.array([[0.3, 0.3, 0.8]])
+        np.testing.assert_allclose(np.sqrt(ob.segment_triangle_sq(P0, P1, A, B, C)), [0.5 * k], rtol=1e-12)
+        np.testing.assert_allclose(np.sqrt(ob.segment_triangle_sq(P1, P0, A, B, C)), [0.5 * k], rtol=1e-12)
