@@ -310,3 +310,30 @@ def test_a_segment_whose_line_but_not_itself_meets_the_face():
         P0, P1 = k * np.array([[0.2, 0.2, 0.5]]), k * np.array([[0.3, 0.3, 0.8]])
         np.testing.assert_allclose(np.sqrt(ob.segment_triangle_sq(P0, P1, A, B, C)), [0.5 * k], rtol=1e-12)
         np.testing.assert_allclose(np.sqrt(ob.segment_triangle_sq(P1, P0, A, B, C)), [0.5 * k], rtol=1e-12)
+
+
+def test_the_bound_certifies_every_segment_whose_edge_is_far_enough():
+    """Step 1 of check_clearance: a segment whose polygon edge is at least C + h from the box (by the box
+    formula, with a margin) is certified by the bound, at small and at large clearances; its reported
+    edge distance is the exact one up to 2C + h."""
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    x = np.linspace(0, 40, 21)
+    c = Curve(np.column_stack([x, 0.8 * np.sin(0.4 * x), 0.2 * np.cos(x)]))
+    box = ((10, 3, -2), (14, 6, 2))
+    obs = ob.Obstacles(_box(*box))
+    h = bounds.deviation_bounds(c)
+    s = np.linspace(0, 1, 4001)[:, None]
+    B = c.bezier
+    edge = np.array([_box_distance(B[i, 0] + s * (B[i, 3] - B[i, 0]), *box).min() for i in range(len(B))])
+    seen = 0
+    for C in (0.3, 1.0, 2.5, 5.0, 12.0):
+        chk = ob.check_clearance([c], obs, C)
+        far = edge - h >= C + 1e-6
+        near = edge - h < C - 1e-6
+        assert np.all(chk.by_bound[far]) and not np.any(chk.by_bound[near])
+        seen += far.sum() * near.sum() > 0
+        exact = edge < 2 * C + h - 1e-6
+        np.testing.assert_allclose(chk.edge_distance[exact], edge[exact], rtol=1e-6)
+        assert np.all(chk.edge_distance[~exact] >= np.minimum(edge[~exact], 2 * C + h[~exact]) - 1e-6)
+    assert seen >= 2
