@@ -295,6 +295,8 @@ def test_limits_of_the_dense_check_leave_segments_undecided_never_certified(monk
         assert not chk.ok[3] and not chk.certified
         assert chk.failed.tolist() == np.flatnonzero(~chk.ok).tolist()
         assert full.by_bound.any() and np.all(chk.ok[full.by_bound])   # decided by the bound: unaffected
+        if pieces == 3:         # the first three pieces (the straight run) fill the limit: 3 and 4 given up
+            assert not full.by_bound[4] and full.ok[4] and not chk.ok[4]
         # Lower bounds are proven where certified; elsewhere the smallest distance seen, never above
         # the segment's end points (a measured curve point) nor below the real curve.
         assert np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)
@@ -337,3 +339,19 @@ def test_the_bound_certifies_every_segment_whose_edge_is_far_enough():
         np.testing.assert_allclose(chk.edge_distance[exact], edge[exact], rtol=1e-6)
         assert np.all(chk.edge_distance[~exact] >= np.minimum(edge[~exact], 2 * C + h[~exact]) - 1e-6)
     assert seen >= 2
+
+
+def test_a_curve_starting_too_close_is_not_certified():
+    """A straight run (collinear waypoints: the curve is the polygon) starting 1 from a box: not clear at
+    C = 1.2 (its first point is 1 away, by the box formula), clear at C = 0.9; neither by the bound."""
+    from toolpath.curve import Curve
+    c = Curve(np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]]))
+    box = ((-5, -2, -2), (-1, 2, 2))
+    obs = ob.Obstacles(_box(*box))
+    true = _dense_box_distance(c, [box])
+    assert true[0] == 1.0 and np.all(true[1:] >= 2)
+    chk = ob.check_clearance([c], obs, 1.2)
+    assert not chk.ok[0] and np.all(chk.ok[1:]) and not chk.by_bound[0]
+    assert chk.measured[0] == 1.0 and chk.lower[0] == 1.0
+    chk = ob.check_clearance([c], obs, 0.9)
+    assert chk.certified and chk.lower[0] <= 1.0
