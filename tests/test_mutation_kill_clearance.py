@@ -301,6 +301,14 @@ def test_limits_of_the_dense_check_leave_segments_undecided_never_certified(monk
         # the segment's end points (a measured curve point) nor below the real curve.
         assert np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)
         assert np.all(chk.lower[~chk.ok] >= true[~chk.ok] - 1e-9)
+        # measured: the exact distance of (at least) the start and the middle of every segment's curve
+        # (de Casteljau at t = 0, ½, 1), the end of the last; resolved up to 2C + h.
+        from tests.geometry_util import bezier_points
+        B = np.concatenate([ob.lift3(k.bezier.reshape(-1, 3)).reshape(-1, 4, 3) for k in (straight, dip)])
+        X = bezier_points(B, 2)
+        at = np.min([_box_distance(X[:, j], *b) for b in boxes for j in (0, 1)], axis=0)
+        at[-1] = min(at[-1], min(_box_distance(X[-1:, 2], *b)[0] for b in boxes))
+        assert np.all(chk.measured <= np.minimum(at, 2 * C + chk.h) + 1e-9)
 
 
 def test_a_segment_whose_line_but_not_itself_meets_the_face():
@@ -355,3 +363,20 @@ def test_a_curve_starting_too_close_is_not_certified():
     assert chk.measured[0] == 1.0 and chk.lower[0] == 1.0
     chk = ob.check_clearance([c], obs, 0.9)
     assert chk.certified and chk.lower[0] <= 1.0
+
+
+def test_lower_bounds_of_a_curve_bulging_toward_the_box_stay_below_it():
+    """The overshooting segment bulges toward the box's flat face, past its chord, and is convex there (a
+    chord of a piece around its lowest point passes farther from the face than the curve): certified
+    densely at C a little below its real distance (box formula, 2000 points per segment), its proven
+    lower bound lies between C and that distance — the chord's distance less e, not the chord's."""
+    from toolpath.curve import Curve
+    c = Curve(np.asarray(OVERSHOOT, float))
+    wide = ((3, -8, -5), (14, -2.05, 5))
+    true = _dense_box_distance(c, [wide], per=2000)
+    for margin in (0.05, 0.01, 0.002):
+        C = true[0] - margin
+        chk = ob.check_clearance([c], ob.Obstacles(_box(*wide)), C)
+        assert chk.ok[0] and not chk.by_bound[0]
+        assert np.all(chk.lower[chk.ok] >= C) and np.all(chk.lower[chk.ok] <= true[chk.ok] + 1e-9)
+        assert chk.measured[0] >= true[0] - 1e-9
