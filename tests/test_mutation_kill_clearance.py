@@ -188,6 +188,7 @@ def test_edges_too_close_are_refused_and_counted():
     # Where the edges clear C the same path is certified; below the distance it is too.
     cert, s = ob.certify_with_clearance(_prep(pts[:2]), obs, 1.4)
     assert s["certified"] and s["inserted_points"] == 0 and s["min_edge_distance"] == pytest.approx(1.5)
+    assert ob.certify_with_clearance(_prep(pts[:2]), obs, 0.5)[1]["certified"]     # any C > 0 is taken
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(UsageError):
             ob.certify_with_clearance(_prep(pts[:2]), obs, bad)
