@@ -11,6 +11,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from tests.test_mutation_guards_clearance import _box_triangles as _box
 from toolpath import obstacles as ob
 
 
@@ -91,16 +92,6 @@ def test_segment_distances_exact_on_random_and_degenerate_pairs():
 
 
 # --- certify_with_clearance: its decisions (refine, refuse, give up, inside) ---------------------------
-def _box(lo, hi):
-    x0, y0, z0 = lo
-    x1, y1, z1 = hi
-    V = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], dtype=float)
-    F = [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5),
-         (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7)]
-    return V[np.array(F)]
-
-
 def _box_distance(P, lo, hi):
     """Distance of points to the surface of an axis-aligned box, by its formula (no triangles)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
