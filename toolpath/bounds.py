@@ -292,6 +292,24 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
     t = np.nan_to_num(t)
     diff = (a0 + s[:, None] * d1) - (b0 + t[:, None] * d2)
     out = edge_lengths(diff)
+    # Near-parallel segments that cross: the A·E − B² form above puts s off by far more than its rounding
+    # (measured: 1e-8 of the length on 3D pairs 1e-7 apart in angle, above the capsules' 2·SAFETY·L
+    # padding: unsound). Every candidate below is a distance between real points of the two segments,
+    # so none is below the minimum, and together they contain it: the four endpoint–segment distances
+    # and the foot of the common perpendicular on [a0, a1], s from the cross-product form
+    # s = ((b0 − a0) × d2)·n / |n|², n = d1 × d2, accurate to about eps/sin θ (2D rows as z = 0).
+    out = np.minimum(out, np.minimum(np.minimum(_point_segment(a0, b0, d2), _point_segment(a1, b0, d2)),
+                                     np.minimum(_point_segment(b0, a0, d1), _point_segment(b1, a0, d1))))
+    if a0.shape[1] in (2, 3):
+        u, v, w = (_as3(x) for x in (d1, d2, b0 - a0))
+        n = np.cross(u, v)
+        nn = np.einsum("ij,ij->i", n, n)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            sc = np.einsum("ij,ij->i", np.cross(w, v), n) / np.where(nn > 0, nn, 1.0)
+        inner = np.flatnonzero((nn > 0) & (sc > 0) & (sc < 1))
+        if len(inner):
+            foot = a0[inner] + sc[inner, None] * d1[inner]
+            out[inner] = np.minimum(out[inner], _point_segment(foot, b0[inner], d2[inner]))
     # Rows of tiny segments (merge tolerance 0): A·E, a fourth power of their lengths, underflows and the
     # closest points above degrade; they are recomputed on their differences scaled by a power of two.
     big = np.maximum(np.abs(d1).max(axis=1), np.maximum(np.abs(d2).max(axis=1), np.abs(r).max(axis=1)))
@@ -302,6 +320,19 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
         out[rows] = np.ldexp(segment_distances(np.ldexp(r[rows], -e), np.ldexp(r[rows] + d1[rows], -e),
                                                zero, np.ldexp(d2[rows], -e)), e[:, 0])
     return out
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Distance of points ``p`` to segments ``[a, a + d]`` (row-wise; a point where d = 0)."""
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return edge_lengths(p - (a + t[:, None] * d))
+
+
+def _as3(x: np.ndarray) -> np.ndarray:
+    """Rows of 2 or 3 coordinates as 3D rows (z = 0 for 2D)."""
+    return x if x.shape[1] == 3 else np.column_stack([x, np.zeros(len(x))])
 
 
 def refine_edges(points, edges, closed: bool) -> tuple[np.ndarray, np.ndarray]:

@@ -88,15 +88,15 @@ TARGETS = {
         env={}),
     "distance.py": dict(
         functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq"],
-        tests=["tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
         env={}),
     "obstacles.py": dict(
         functions=["Obstacles.candidates", "Obstacles.segment_distance"],
-        tests=["tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
         env={}),
     "clearance.py": dict(
-        functions=["_bisect", "check_clearance"],
-        tests=["tests/test_mutation_guards_clearance.py"],
+        functions=["_bisect", "_control_distance", "check_clearance", "certify_with_clearance"],
+        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
         env={}),
     "arcwindow.py": dict(
         functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],

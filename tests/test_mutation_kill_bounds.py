@@ -1,0 +1,39 @@
+"""bounds.segment_distances against exact rational arithmetic on near-parallel skew segments (issue 21).
+
+A defect found by the oracle of tests/test_mutation_kill_clearance.py: the a·c − b² form overestimated
+near-parallel crossing 3D segments by ~1e-8 of their length, above the 2·SAFETY·L the two capsule radii of
+certify's 3D overlap test carry. Fixed in bounds.segment_distances (candidates that are all real distances,
+the interior one from the cross-product form of s); this test holds it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tests.test_mutation_kill_clearance import _exact_segment_distance, _skew_near_parallel_pairs
+from toolpath import bounds
+
+
+def test_near_parallel_skew_segments_within_the_capsule_padding():
+    p0, p1, q0, q1 = _skew_near_parallel_pairs(120, 5)
+    got = bounds.segment_distances(p0, p1, q0, q1)
+    want = np.array([_exact_segment_distance(*x) for x in zip(p0, p1, q0, q1)])
+    L = np.linalg.norm(p1 - p0, axis=1)
+    assert np.all(got - want <= 2 * bounds.SAFETY * L)
+
+
+def test_near_parallel_crossing_2d_segments_meet():
+    """2D segments crossing at angles down to 1e-9 rad: distance 0, within the capsule padding."""
+    rng = np.random.default_rng(7)
+    n = 400
+    c = rng.uniform(-50, 50, (n, 2))                  # the crossing point
+    th = rng.uniform(0, 2 * np.pi, n)
+    da = 10.0 ** rng.uniform(-9, -3, n)
+    L = rng.uniform(1, 20, n)
+    u = np.column_stack([np.cos(th), np.sin(th)])
+    v = np.column_stack([np.cos(th + da), np.sin(th + da)])
+    fa, fb = rng.uniform(0.05, 0.95, (2, n))         # where along each segment they cross
+    p0, p1 = c - fa[:, None] * L[:, None] * u, c + (1 - fa)[:, None] * L[:, None] * u
+    q0, q1 = c - fb[:, None] * L[:, None] * v, c + (1 - fb)[:, None] * L[:, None] * v
+    got = bounds.segment_distances(p0, p1, q0, q1)
+    assert np.all(got <= 2 * bounds.SAFETY * L + 1e-12 * np.abs(c).max())
