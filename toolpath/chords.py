@@ -8,13 +8,11 @@ import numpy as np
 
 from toolpath.arcseries import _EPS
 from toolpath.curve import Curve
+from toolpath.path import Path
+from toolpath.placement import _TOLERANCE_BYTES, _endpoint, windowed_polyline
 from toolpath.sizes import _check_size, sample_limit
 
 __all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline"]
-
-
-def _endpoint(curve: Curve) -> np.ndarray:
-    return curve.points[0] if curve.closed else curve.points[-1]
 
 
 def _sqrt_curvature_density(curve: Curve, u: np.ndarray) -> np.ndarray:
@@ -97,8 +95,7 @@ def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.nda
     return bound
 
 
-_BIG_PATH = 2000            # segments beyond which sample_tolerance places vertices in one pass
-_TOLERANCE_BYTES = 256      # bytes per vertex while a tolerance polyline is placed and checked
+_BIG_PATH = 2000            # segments beyond which vertices are placed window by window
 
 
 def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, float]:
@@ -131,13 +128,18 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
                          f"{np.abs(curve.points).max():.3g} (about {floor:.3g}); the chords could not be "
                          f"certified that close")
     m = curve.n_segments
-    # Re-placing all vertices converges to within a few per cent of the optimum but costs a check of
-    # every chord per round: worth it for small paths. Long paths are placed once, 10% denser, and only
-    # the failing chords are split: about 1.1–1.15x the optimum at a quarter of the time.
-    big = m > _BIG_PATH
-    rounds = (0 if big else 12) if rounds is None else rounds
-    safety = (0.9 if big else 1.0) if safety is None else safety
-    per_segment = min(per_segment, 8) if big else per_segment
+    if m > _BIG_PATH:
+        # Long paths: window by window, blocks of chords re-placed locally (toolpath.placement); a
+        # Path's curve is never built at once there.
+        return windowed_polyline(curve, tol, 1.0 if safety is None else safety, min(per_segment, 8),
+                                 max_splits=max_splits)
+    # Small paths: one window, whatever the Path's windows are (so the same bytes with any window by
+    # construction). Re-placing all vertices converges to within a few per cent of the optimum but costs
+    # a check of every chord per round: cheap at this size.
+    if isinstance(curve, Path):
+        curve = curve.curve()
+    rounds = 12 if rounds is None else rounds
+    safety = 1.0 if safety is None else safety
     K = per_segment
     # Φ on a grid of K cells per segment by the midpoint rule (a guide only; the check guarantees).
     grid = np.linspace(0.0, m, m * K + 1)

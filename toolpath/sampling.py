@@ -204,7 +204,7 @@ def sample_path(curves, *, step: float | None = None, count: int | None = None,
     tol = default_tolerance(curves) if tolerance is None else tolerance
     parts, optimum = [], 0.0
     for c in curves:
-        pts, u, opt = tolerance_polyline(c.curve() if isinstance(c, Path) else c, tol)
+        pts, u, opt = tolerance_polyline(c, tol)
         parts.append((pts, np.searchsorted(u, c.piece_offsets[:-1])))
         optimum += opt
     result = _joined(curves, parts, shared=True)
