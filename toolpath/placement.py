@@ -164,10 +164,13 @@ def part_bounds(coef: np.ndarray, ta: np.ndarray, tb: np.ndarray, A: np.ndarray,
     return best
 
 
-def _bounds(curve, u0, u1, P0, P1) -> np.ndarray:
+def _bounds(curve, u0, u1, P0, P1, tol: float) -> np.ndarray:
     """Upper bound of the distance from the curve of every chord ``P0[k] → P1[k]`` over ``[u0[k], u1[k]]``
     (sorted, not overlapping): the chords cut at the segment joints inside them into parts, the parts
-    taken in blocks of _PARTS (a window at a time), each part's bound on its own, a chord's the maximum."""
+    taken in blocks of _PARTS (a window at a time), each part's bound on its own, a chord's the maximum.
+    Exact (4 sub-arcs a part) where it exceeds ``tol``; below ``tol`` it may be the coarser hull of whole
+    parts."""
+    tol2 = tol * tol
     m = curve.n_segments
     out = np.zeros(len(u0))
     if not len(u0):
@@ -182,7 +185,14 @@ def _bounds(curve, u0, u1, P0, P1) -> np.ndarray:
         seg = np.minimum(base[chord] + (p - first[chord]), m - 1)
         ta = np.maximum(u0[chord], seg) - seg
         tb = np.minimum(u1[chord], seg + 1) - seg
-        best = part_bounds(_coef_at(curve, seg), ta, tb, P0[chord], P1[chord])
+        coef, A, B = _coef_at(curve, seg), P0[chord], P1[chord]
+        # The hull of the whole part first; only parts it does not clear are refined into sub-arcs. A
+        # chord fails exactly when a refined part exceeds the tolerance (a cleared part is below it), and
+        # a failing chord's bound is its refined maximum: only a passing chord's figure is coarser.
+        best = part_bounds(coef, ta, tb, A, B, pieces=1)
+        near = np.flatnonzero(best > tol2)
+        if len(near):
+            best[near] = part_bounds(coef[:, near], ta[near], tb[near], A[near], B[near])
         starts = np.flatnonzero(np.concatenate([[True], chord[1:] != chord[:-1]]))
         c = chord[starts]
         out[c] = np.maximum(out[c], np.maximum.reduceat(best, starts))
@@ -217,22 +227,43 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
     j = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
     tau = phi[off[:-1]][piece] + (j / n[piece]) * share[piece]
     seg = np.clip(np.searchsorted(phi, tau, side="right") - 1, off[:-1][piece], off[1:][piece] - 1)
-    u, X = _locate(curve, phi, tau, seg, K)
     corner = j == 0
-    u[corner] = off[:-1][piece[corner]]
-    X[corner] = curve.points[off[:-1][piece[corner]]]
-    u, X, tau = np.append(u, float(m)), np.vstack([X, _endpoint(curve)]), np.append(tau, phi[-1])
+    N = len(tau)
+    u, X = np.empty(N + 1), np.empty((N + 1, curve.dim))
+    u[N], X[N] = m, _endpoint(curve)
+    ratio = np.zeros(N)
+    # 3. Placed and checked run by run: a run's vertices, then the chords complete so far (the one still
+    # open waits for the next run; the window it began in is still kept by the Path).
+    placed = done = 0
+    for _, e in _runs(curve):
+        hi = int(np.searchsorted(seg, e))
+        if hi > placed:
+            sl = slice(placed, hi)
+            u[sl], X[sl] = _locate(curve, phi, tau[sl], seg[sl], K)
+            at = placed + np.flatnonzero(corner[sl])
+            u[at] = off[:-1][piece[at]]
+            X[at] = curve.points[off[:-1][piece[at]]]
+            placed = hi
+        last = N if placed == N else placed - 1             # the last vertex known
+        if last > done:
+            ratio[done:last] = _bounds(curve, u[done:last], u[done + 1:last + 1], X[done:last],
+                                       X[done + 1:last + 1], tol) / tol
+            done = last
+    tau = np.append(tau, phi[-1])
     anchor = np.append(j % block == 0, True)
     piece = np.append(piece, len(n) - 1)
-    # Equal parameters (rounding): one vertex, an anchor if either was.
-    keep = np.concatenate([[True], np.diff(u) > 0])
+    # Equal parameters (rounding): one vertex, the last (a corner or the end is exact), an anchor if
+    # either was; the chord that now ends there is checked again.
+    keep = np.concatenate([np.diff(u) > 0, [True]])
     if not keep.all():
-        grp = np.cumsum(keep) - 1
+        grp = np.searchsorted(np.flatnonzero(keep), np.arange(len(u)))
         merged = np.zeros(int(keep.sum()), dtype=bool)
         np.logical_or.at(merged, grp, anchor)
+        ratio = np.append(ratio, 0.0)[keep][:-1]
         u, X, tau, piece, anchor = u[keep], X[keep], tau[keep], piece[keep], merged
-    # 3. The check.
-    ratio = _bounds(curve, u[:-1], u[1:], X[:-1], X[1:]) / tol
+        ends = np.unique(grp[~keep])
+        redo = ends[ends > 0] - 1
+        ratio[redo] = _bounds(curve, u[redo], u[redo + 1], X[redo], X[redo + 1], tol) / tol
     # 4. Blocks holding a failing chord are placed again, each on its own (the same numbers whatever else
     # fails), a few rounds; then checked together. Per vertex: the chord that starts there (its bound
     # ratio and its span of the block's measure M, which starts as Φ).
@@ -283,7 +314,7 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
             u, X, tau, span, piece, anchor, ratio, mark = (x[ok] for x in (u, X, tau, span, piece, anchor,
                                                                             ratio, mark))
         redo = np.flatnonzero(mark[:-1])
-        ratio[redo] = _bounds(curve, u[redo], u[redo + 1], X[redo], X[redo + 1]) / tol
+        ratio[redo] = _bounds(curve, u[redo], u[redo + 1], X[redo], X[redo + 1], tol) / tol
     ratio = ratio[:-1]
     # 5. Chords still failing: split at their parameter midpoints; only the new halves are checked again.
     bad = np.flatnonzero(ratio > 1)
@@ -300,6 +331,6 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
         X = np.insert(X, bad + 1, Xm, axis=0)
         halves = np.concatenate([at - 1, at])
         halves.sort()
-        fail = _bounds(curve, u[halves], u[halves + 1], X[halves], X[halves + 1]) > tol
+        fail = _bounds(curve, u[halves], u[halves + 1], X[halves], X[halves + 1], tol) > tol
         bad = halves[fail]
     raise ValueError(f"tolerance {tol:g} is too small for double precision on this curve")
