@@ -131,7 +131,7 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
     if m > _BIG_PATH:
         # Long paths: window by window, blocks of chords re-placed locally (toolpath.placement); a
         # Path's curve is never built at once there.
-        return windowed_polyline(curve, tol, 1.0 if safety is None else safety, min(per_segment, 8),
+        return windowed_polyline(curve, tol, 1.0 if safety is None else safety, min(per_segment, 16),
                                  max_splits=max_splits)
     # Small paths: one window, whatever the Path's windows are (so the same bytes with any window by
     # construction). Re-placing all vertices converges to within a few per cent of the optimum but costs

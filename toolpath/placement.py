@@ -204,7 +204,7 @@ def _points_at(curve, u: np.ndarray) -> np.ndarray:
     return _eval(_coef_at(curve, seg), u - seg)
 
 
-def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int = 8, block: int = 64,
+def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int = 16, block: int = 64,
                       rounds: int = 6, max_splits: int = 60):
     """A polyline whose distance from ``curve`` (a Curve or a Path) never exceeds ``tol``: (vertices,
     their global parameters u, optimum ∫√(κ/(8·tol)) ds), placed as the module docstring says."""
