@@ -59,6 +59,8 @@ def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, 
 
 def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
                         pieces: int = 4) -> np.ndarray:
+    # (The control points as toolpath.placement.part_bounds forms them, but with einsum's sums: on top of
+    # it, the small paths' bounds would move by a rounding and `smooth samples/helix3d.csv` its bytes.)
     m = curve.n_segments
     if not len(u0):
         return np.zeros(0)
@@ -105,11 +107,13 @@ def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, f
     return P, optimum
 
 
-def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: float | None = None,
+def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, safety: float | None = None,
                        rounds: int | None = None, max_splits: int = 60):
-    """A polyline whose distance from the curve never exceeds ``tol``: returns (vertices, their global
-    parameters u, optimum). Every piece (:meth:`Curve.pieces`) is placed on its own, so its corners are
-    vertices; all pieces are handled at once.
+    """A polyline whose distance from the curve (a Curve or a :class:`~toolpath.path.Path`) never exceeds
+    ``tol``: returns (vertices, their global parameters u, optimum). Every piece (:meth:`Curve.pieces`)
+    is placed on its own, so its corners are vertices; all pieces are handled at once. Paths of more
+    than ``_BIG_PATH`` segments are placed window by window, blocks of chords re-placed locally
+    (:func:`toolpath.placement.windowed_polyline`); what follows is the algorithm of the others.
 
     A chord of length ℓ where the curvature is κ deviates by ≈ κℓ²/8, so the fewest chords for a given
     deviation equidistribute ``Φ = ∫√κ ds`` at a spacing ``h = √(8·tol)``; their number tends to the

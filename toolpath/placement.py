@@ -9,12 +9,13 @@ runs of segments (a Path's windows), so its curve is never held at once:
    order, so the sums are those of the whole path whatever the runs are.
 2. **Placement**: every piece gets n = ⌈share/h⌉ chords equidistributing its share of Φ (h = √(8·tol)),
    its ends at its corners; a vertex is located in its segment from Φ(i) and that segment's cells.
-3. **Check**: every chord's rigorous bound (:func:`part_bounds`, the convex hull of Bézier control points
-   of sub-arcs), chord by chord in blocks of parts.
+3. **Check**, run by run with the placement: every chord's rigorous bound (:func:`part_bounds`, the
+   convex hull of Bézier control points of sub-arcs; parts cleared by the hull of the whole part are
+   not refined), in blocks of parts.
 4. **Local re-placement**: the chords are grouped in *blocks* of ``block`` chords of the first placement;
    a block holding a failing chord (bound ρ·tol > tol) is placed again with the chord's weight raised to
-   √ρ·1.05 and one chord more for every such gain, its ends fixed; a chord still failing after that is
-   split at its parameter midpoint until none does.
+   √ρ·1.05 and one chord more for every piece spacing gained, its ends fixed (a few rounds); a chord
+   still failing after that is split at its parameter midpoint until none does.
 
 Every step works on one vertex, chord, part or block at a time (elementwise arithmetic, sums in a fixed
 order, maxima), so the vertices do not depend on the runs the path was read in: a Path with windows of

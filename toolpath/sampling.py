@@ -155,7 +155,8 @@ def sample_path(curves, *, step: float | None = None, count: int | None = None,
                 tolerance: float | None = None) -> Sampling:
     """Sample a path — a Curve or :class:`~toolpath.path.Path` whose breaks split it into pieces
     meeting at corners, or a list of Curves each ending where the next begins — by one of the three
-    modes (``step`` and ``count`` stream a Path window by window; ``tolerance`` builds its curve).
+    modes (all three stream a Path window by window; ``tolerance`` of at most ``_BIG_PATH`` segments
+    builds its curve, which is small).
 
     * ``step``: every piece from its own start (its corner is an exact stop, so it is a sample) at
       spacing S, its endpoint included; ``last_steps`` holds each piece's final, shorter step.
