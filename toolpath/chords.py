@@ -8,13 +8,11 @@ import numpy as np
 
 from toolpath.arcseries import _EPS
 from toolpath.curve import Curve
+from toolpath.path import Path
+from toolpath.placement import _TOLERANCE_BYTES, _endpoint, windowed_polyline
 from toolpath.sizes import _check_size, sample_limit
 
 __all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline"]
-
-
-def _endpoint(curve: Curve) -> np.ndarray:
-    return curve.points[0] if curve.closed else curve.points[-1]
 
 
 def _sqrt_curvature_density(curve: Curve, u: np.ndarray) -> np.ndarray:
@@ -61,6 +59,8 @@ def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, 
 
 def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
                         pieces: int = 4) -> np.ndarray:
+    # (The control points as toolpath.placement.part_bounds forms them, but with einsum's sums: on top of
+    # it, the small paths' bounds would move by a rounding and `smooth samples/helix3d.csv` its bytes.)
     m = curve.n_segments
     if not len(u0):
         return np.zeros(0)
@@ -97,8 +97,7 @@ def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.nda
     return bound
 
 
-_BIG_PATH = 2000            # segments beyond which sample_tolerance places vertices in one pass
-_TOLERANCE_BYTES = 256      # bytes per vertex while a tolerance polyline is placed and checked
+_BIG_PATH = 2000            # segments beyond which vertices are placed window by window
 
 
 def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, float]:
@@ -108,11 +107,13 @@ def sample_tolerance(curve: Curve, tol: float, **options) -> tuple[np.ndarray, f
     return P, optimum
 
 
-def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: float | None = None,
+def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, safety: float | None = None,
                        rounds: int | None = None, max_splits: int = 60):
-    """A polyline whose distance from the curve never exceeds ``tol``: returns (vertices, their global
-    parameters u, optimum). Every piece (:meth:`Curve.pieces`) is placed on its own, so its corners are
-    vertices; all pieces are handled at once.
+    """A polyline whose distance from the curve (a Curve or a :class:`~toolpath.path.Path`) never exceeds
+    ``tol``: returns (vertices, their global parameters u, optimum). Every piece (:meth:`Curve.pieces`)
+    is placed on its own, so its corners are vertices; all pieces are handled at once. Paths of more
+    than ``_BIG_PATH`` segments are placed window by window, blocks of chords re-placed locally
+    (:func:`toolpath.placement.windowed_polyline`); what follows is the algorithm of the others.
 
     A chord of length ℓ where the curvature is κ deviates by ≈ κℓ²/8, so the fewest chords for a given
     deviation equidistribute ``Φ = ∫√κ ds`` at a spacing ``h = √(8·tol)``; their number tends to the
@@ -131,13 +132,18 @@ def tolerance_polyline(curve: Curve, tol: float, per_segment: int = 32, safety: 
                          f"{np.abs(curve.points).max():.3g} (about {floor:.3g}); the chords could not be "
                          f"certified that close")
     m = curve.n_segments
-    # Re-placing all vertices converges to within a few per cent of the optimum but costs a check of
-    # every chord per round: worth it for small paths. Long paths are placed once, 10% denser, and only
-    # the failing chords are split: about 1.1–1.15x the optimum at a quarter of the time.
-    big = m > _BIG_PATH
-    rounds = (0 if big else 12) if rounds is None else rounds
-    safety = (0.9 if big else 1.0) if safety is None else safety
-    per_segment = min(per_segment, 8) if big else per_segment
+    if m > _BIG_PATH:
+        # Long paths: window by window, blocks of chords re-placed locally (toolpath.placement); a
+        # Path's curve is never built at once there.
+        return windowed_polyline(curve, tol, 1.0 if safety is None else safety, min(per_segment, 16),
+                                 max_splits=max_splits)
+    # Small paths: one window, whatever the Path's windows are (so the same bytes with any window by
+    # construction). Re-placing all vertices converges to within a few per cent of the optimum but costs
+    # a check of every chord per round: cheap at this size.
+    if isinstance(curve, Path):
+        curve = curve.curve()
+    rounds = 12 if rounds is None else rounds
+    safety = 1.0 if safety is None else safety
     K = per_segment
     # Φ on a grid of K cells per segment by the midpoint rule (a guide only; the check guarantees).
     grid = np.linspace(0.0, m, m * K + 1)
