@@ -178,8 +178,10 @@ def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
             assert len(patched) == before + 1                # took the incremental path, no fallback
             full = real(path, layout, alpha_, None, None)
             g, h = out.geometry, full.geometry
-            for x, y in ((g.a, h.a), (g.b, h.b), (g.rad, h.rad), (g.dev, h.dev), (g.local, h.local)):
-                assert np.array_equal(x, y)
+            for name in passes.Geometry.FIELDS:
+                assert np.array_equal(getattr(g, name), getattr(h, name))
+            assert np.array_equal(np.hstack(g.ends(path.points, np.arange(path.n_segments))),
+                                  np.hstack(h.ends(path.points, np.arange(path.n_segments))))
             assert out.local == full.local and np.array_equal(out.overlap_pairs, full.overlap_pairs)
             assert out.max_deviation_bound == full.max_deviation_bound
             assert out.joins_failed == [p for p in full.joins_failed if any(q in set(changed.tolist()) for q in p)]

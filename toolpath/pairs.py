@@ -17,8 +17,8 @@ import numpy as np
 from toolpath import bounds, broadphase
 from toolpath.curve import edge_lengths
 
-__all__ = ["SWEEP_DENSITY", "boxes_meet", "candidate_pairs", "candidate_pairs_of", "overlapping_pairs",
-           "region_boxes", "regions_overlap", "sweep_pairs"]
+__all__ = ["SWEEP_DENSITY", "boxes32", "boxes_meet", "candidate_pairs", "candidate_pairs_of", "overlapping_boxes",
+           "overlapping_pairs", "region_boxes", "regions_overlap", "sweep_pairs"]
 
 def candidate_pairs(centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """All pairs ``i < j`` (a superset allowed) with ``|cᵢ − cⱼ| ≤ Rᵢ + Rⱼ``: enclosing balls that meet.
@@ -97,11 +97,17 @@ def sweep_pairs(lo: np.ndarray, hi: np.ndarray, limit: int, keep=None,
     """
     n = len(lo)
     axis = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
-    order = np.argsort(lo[:, axis])
+    # Indices in 32 bits where they fit, the counts made block by block: at 10⁷ boxes the whole-size
+    # int64 temporaries of one expression (order, ends, a range, their difference) took 400 MB.
+    small = np.int32 if n < 2 ** 31 - 1 else np.intp
+    order = np.argsort(lo[:, axis]).astype(small)
     start = lo[order, axis]
-    end = np.searchsorted(start, hi[order, axis], side="right")
-    count = np.maximum(end - np.arange(1, n + 1), 0)
-    if int(count.sum()) > limit:
+    count = np.empty(n, dtype=small)
+    for s in range(0, n, block):
+        end = np.searchsorted(start, hi[order[s:s + block], axis], side="right")
+        count[s:s + block] = np.maximum(end - np.arange(s + 1, s + 1 + len(end)), 0)
+    del start
+    if int(count.sum(dtype=np.int64)) > limit:
         return None
     others = [k for k in range(lo.shape[1]) if k != axis]
     out = []
@@ -112,8 +118,8 @@ def sweep_pairs(lo: np.ndarray, hi: np.ndarray, limit: int, keep=None,
             continue
         rows = np.arange(s, s + len(c))
         first = np.repeat(rows, c)
-        second = np.arange(total) - np.repeat(np.cumsum(c) - c, c) + first + 1
-        i, j = order[first], order[second]
+        second = np.arange(total) - np.repeat(np.cumsum(c, dtype=np.intp) - c, c) + first + 1
+        i, j = order[first].astype(np.intp), order[second].astype(np.intp)
         ok = np.ones(total, dtype=bool)
         for k in others:
             ok &= (lo[i, k] <= hi[j, k]) & (lo[j, k] <= hi[i, k])
@@ -151,9 +157,13 @@ def regions_overlap(a: np.ndarray, b: np.ndarray, radius: np.ndarray, pairs: np.
     axes. 3D: capsules (containing the cylinders) meet iff the axis distance ≤ rᵢ + rⱼ.
     """
     i, j = pairs[:, 0], pairs[:, 1]
-    if a.shape[1] != 2:
-        return bounds.segment_distances(a[i], b[i], a[j], b[j]) <= radius[i] + radius[j]
-    ai, bi, aj, bj = a[i], b[i], a[j], b[j]                    # only the pairs' segments
+    return _overlap(a[i], b[i], a[j], b[j], radius[i], radius[j])     # only the pairs' segments
+
+
+def _overlap(ai, bi, aj, bj, ri_, rj_) -> np.ndarray:
+    """:func:`regions_overlap` on the pairs' own axes and radii (row by row)."""
+    if ai.shape[1] != 2:
+        return bounds.segment_distances(ai, bi, aj, bj) <= ri_ + rj_
 
     def axes(p, q):
         ax = q - p
@@ -163,8 +173,7 @@ def regions_overlap(a: np.ndarray, b: np.ndarray, radius: np.ndarray, pairs: np.
 
     (hli, ui, vi), (hlj, uj, vj) = axes(ai, bi), axes(aj, bj)
     d = 0.5 * ((aj + bj) - (ai + bi))
-    ri_, rj_ = radius[i], radius[j]
-    separated = np.zeros(len(pairs), dtype=bool)
+    separated = np.zeros(len(ai), dtype=bool)
     for n in (ui, vi, uj, vj):
         ri = hli * np.abs(np.einsum("ij,ij->i", ui, n)) + ri_ * np.abs(np.einsum("ij,ij->i", vi, n))
         rj = hlj * np.abs(np.einsum("ij,ij->i", uj, n)) + rj_ * np.abs(np.einsum("ij,ij->i", vj, n))
@@ -178,7 +187,7 @@ def _outward32(x: np.ndarray, toward: float) -> np.ndarray:
         return np.nextafter(x.astype(np.float32), np.float32(toward))
 
 
-def _boxes32(a, b, rad, chunk: int = 1 << 16):
+def boxes32(a, b, rad, chunk: int = 1 << 16):
     """The regions' axis-aligned boxes in single precision, rounded outward (chunked: small temporaries)."""
     lo, hi = np.empty(a.shape, dtype=np.float32), np.empty(a.shape, dtype=np.float32)
     for s in range(0, len(rad), chunk):
@@ -190,15 +199,23 @@ def _boxes32(a, b, rad, chunk: int = 1 << 16):
 def overlapping_pairs(a: np.ndarray, b: np.ndarray, rad: np.ndarray, non_adjacent, changed=None) -> np.ndarray:
     """The pairs ``(i, j)``, ``i < j``, sorted, of regions ``[a, b] ⊕ rad`` that overlap (touching counts)
     among those ``non_adjacent(pairs) -> mask`` keeps; with ``changed`` (indices, few) only the pairs that
-    involve one of them.
+    involve one of them (:func:`overlapping_boxes` on the regions' boxes)."""
+    lo, hi = boxes32(a, b, rad)
+    return overlapping_boxes(lo, hi, rad, lambda idx: (a[idx], b[idx]), non_adjacent, changed)
+
+
+def overlapping_boxes(lo: np.ndarray, hi: np.ndarray, rad: np.ndarray, ends, non_adjacent, changed=None,
+                      chunk: int = 1 << 16) -> np.ndarray:
+    """:func:`overlapping_pairs` of the regions whose single-precision boxes (:func:`boxes32`) are
+    ``lo``, ``hi``, radii ``rad``, and axes ``ends(indices) -> (a, b)``: the axes are asked for only
+    where the exact test needs them, so that a caller can keep the boxes and rebuild the axes.
 
     The broad phase: the compiled grid where the sweep cannot serve (few changed regions, or a path
     dense in every axis), else the sort-and-sweep; without the grid, enclosing balls in k-d trees. Then
-    the exact test, :func:`regions_overlap`.
+    the exact test, :func:`regions_overlap`, in chunks of pairs.
     """
     m = len(rad)
     few = changed is not None
-    lo, hi = _boxes32(a, b, rad)
     grid = broadphase.available()           # the compiled grid, where the sweep cannot serve
     pairs = None
     if few and grid:
@@ -211,15 +228,20 @@ def overlapping_pairs(a: np.ndarray, b: np.ndarray, rad: np.ndarray, non_adjacen
         if pairs is None and grid:          # dense in every axis
             pairs = broadphase.box_pairs(lo, hi)
             pairs = pairs[non_adjacent(pairs)]
-    del lo, hi
-    if few and not grid:
-        pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
+    if pairs is None or (few and not grid):  # no grid: the axes of all, for balls in k-d trees
+        a, b = ends(np.arange(m))
+        if few:
+            pairs = candidate_pairs_of(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad, changed)
+        else:                               # dense: enclosing balls in a k-d tree, then boxes
+            pairs = candidate_pairs(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad)
         pairs = pairs[boxes_meet(a, b, rad, pairs)]
         pairs = pairs[non_adjacent(pairs)]
-    elif pairs is None:                     # dense, no grid: enclosing balls in a k-d tree, then boxes
-        pairs = candidate_pairs(0.5 * (a + b), 0.5 * edge_lengths(b - a) + rad)
-        pairs = pairs[boxes_meet(a, b, rad, pairs)]
-        pairs = pairs[non_adjacent(pairs)]
-    over = pairs[regions_overlap(a, b, rad, pairs)]
+        del a, b
+    ok = np.zeros(len(pairs), dtype=bool)
+    for s in range(0, len(pairs), chunk):
+        i, j = pairs[s:s + chunk, 0], pairs[s:s + chunk, 1]
+        (ai, bi), (aj, bj) = ends(i), ends(j)
+        ok[s:s + chunk] = _overlap(ai, bi, aj, bj, rad[i], rad[j])
+    over = pairs[ok]
     over = over[np.lexsort((over[:, 1], over[:, 0]))]          # in order, whichever broad phase ran
     return over

@@ -15,7 +15,7 @@ import numpy as np
 
 from toolpath import bounds
 from toolpath.curve import Curve, edge_lengths
-from toolpath.pairs import overlapping_pairs
+from toolpath.pairs import boxes32, overlapping_boxes
 from toolpath.path import Path
 from toolpath.rules import hulls_meet_only_at_joint, local_violations
 
@@ -96,14 +96,37 @@ INCREMENTAL_SHARE = 0.2
 @dataclass
 class Geometry:
     """What a pass keeps per segment for the next one: the region, the deviation bound and whether the
-    local rule fails. ``known``: segments carried over from the pass before (None: all computed)."""
+    local rule fails. ``known``: segments carried over from the pass before (None: all computed).
 
-    a: np.ndarray
-    b: np.ndarray
+    A region is kept as its axis-aligned box in single precision, rounded outward (``lo``, ``hi``: the
+    broad phase's input), its radius, and its overshoots ``before`` and ``after`` the edge, from which
+    :meth:`ends` rebuilds the axis exactly as :func:`toolpath.bounds.bounding_regions` made it: 40
+    bytes a segment in 3D where the axis ends and the boxes took 72 (at 10⁷ segments, 320 MB less)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
     rad: np.ndarray
     dev: np.ndarray
     local: np.ndarray
     known: np.ndarray | None = None
+
+    FIELDS = ("lo", "hi", "before", "after", "rad", "dev", "local")
+
+    @classmethod
+    def empty(cls, m: int, d: int) -> "Geometry":
+        return cls(np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32), np.empty(m),
+                   np.empty(m), np.empty(m), np.empty(m), np.zeros(m, dtype=bool))
+
+    def ends(self, points: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The axis ends ``a``, ``b`` of the regions of segments ``seg`` of the path through ``points``:
+        the same operations on the same numbers as :func:`toolpath.bounds.bounding_regions` (the
+        segment's edge ``Pᵢ₊₁ − Pᵢ``, its length, ``B₀ = Pᵢ``, ``B₃ = Pᵢ₊₁``), so the same bits."""
+        p0, p1 = points[seg], points[(seg + 1) % len(points)]
+        E = p1 - p0
+        axis = E / edge_lengths(E)[:, None]
+        return p0 - self.before[seg, None] * axis, p1 + self.after[seg, None] * axis
 
     def after_refine(self, todo: np.ndarray, m_new: int, changed: np.ndarray) -> "Geometry":
         """The same segments in the numbering after halving the edges ``todo`` (sorted): those not
@@ -112,12 +135,11 @@ class Geometry:
         keep[todo] = False
         old = np.flatnonzero(keep)
         new = old + np.searchsorted(todo, old)
-        out = Geometry(*(np.zeros((m_new,) + x.shape[1:], dtype=x.dtype)
-                          for x in (self.a, self.b, self.rad, self.dev, self.local)),
-                        known=np.zeros(m_new, dtype=bool))
-        for src, dst in zip((self.a, self.b, self.rad, self.dev, self.local),
-                            (out.a, out.b, out.rad, out.dev, out.local)):
-            dst[new] = src[old]
+        fields = [getattr(self, name) for name in self.FIELDS]
+        out = Geometry(*(np.zeros((m_new,) + x.shape[1:], dtype=x.dtype) for x in fields),
+                       known=np.zeros(m_new, dtype=bool))
+        for name, src in zip(self.FIELDS, fields):
+            getattr(out, name)[new] = src[old]
         out.known[new] = True
         out.known[changed] = False
         return out
@@ -129,7 +151,8 @@ def _regions_into(geo: Geometry, at, curve: Curve, alpha: float, rows=slice(None
     f = bounds.frame(curve)
     ext = bounds.segment_extents(curve, True, f)
     reg = bounds.bounding_regions(curve, True, ext)
-    geo.a[at], geo.b[at], geo.rad[at] = reg.a[rows], reg.b[rows], reg.radius[rows]
+    geo.lo[at], geo.hi[at] = boxes32(reg.a[rows], reg.b[rows], reg.radius[rows])
+    geo.before[at], geo.after[at], geo.rad[at] = ext.before[rows], ext.after[rows], reg.radius[rows]
     geo.dev[at] = bounds.deviation_bounds(curve, True, f, ext)[rows]
     if alpha != 0.5:
         bad = np.zeros(curve.n_segments, dtype=bool)
@@ -227,10 +250,11 @@ def check_once(path: Path, layout: Layout, alpha: float, changed=None,
     if few and carried is not None:
         found = _patch(path, layout, alpha, carried, changed, fresh)
     if found is None:                       # all, or the few segments' curve cannot serve: windows
-        geo = Geometry(np.empty((m, d)), np.empty((m, d)), np.empty(m), np.empty(m), np.zeros(m, dtype=bool))
+        geo = Geometry.empty(m, d)
         found = _windows_pass(path, layout, alpha, geo, fresh)
     geo.known = None
-    over = overlapping_pairs(geo.a, geo.b, geo.rad, layout.non_adjacent, changed if few else None)
+    over = overlapping_boxes(geo.lo, geo.hi, geo.rad, lambda seg: geo.ends(path.points, seg),
+                             layout.non_adjacent, changed if few else None)
     # Polygon edges that touch or cross: no subdivision can separate them.
     P, n = path.points, len(path.points)
     i, j = over[:, 0], over[:, 1]
