@@ -219,7 +219,8 @@ def read_table(text, source: str, columns: str | None = None,
     width = len(first_row)
     wanted = usecols + ([t_index] if t_index is not None else [])
     kwargs = dict(delimiter=delimiter, usecols=None if all_numeric else wanted)
-    parts, line_parts = [], []
+    points, line_numbers = _Rows((len(usecols),), float), _Rows((), np.int64)
+    times = _Rows((), float) if t_index is not None else None
     cut = 0
     for _ in range(skip):                     # the lines before the data (the header and above)
         cut = head.index("\n", cut) + 1
@@ -259,15 +260,40 @@ def read_table(text, source: str, columns: str | None = None,
         if len(numbers) != len(data):          # numpy skipped a line that is not blank nor a comment
             raise InputError("cannot tell which lines hold the rows (unusual blank characters?)",
                              source, first_line + 1)
-        parts.append(data)
-        line_parts.append(numbers)
+        points.add(data[:, : len(usecols)])
+        line_numbers.add(numbers)
+        if times is not None:
+            times.add(data[:, -1])
         first_line += ends
-    if not parts:
+    if not line_numbers.n:
         raise InputError("no data rows", source)
-    data = np.concatenate(parts) if len(parts) != 1 else parts[0]
-    lines = np.concatenate(line_parts) if len(line_parts) != 1 else line_parts[0]
-    times = data[:, -1].copy() if t_index is not None else None
-    return Waypoints(np.ascontiguousarray(data[:, : len(usecols)]), lines, source, times, tuple(labels))
+    return Waypoints(points.result(), line_numbers.result(), source,
+                     None if times is None else times.result(), tuple(labels))
+
+
+class _Rows:
+    """Rows appended block by block to one array that grows in place (``ndarray.resize``: ``realloc``,
+    which moves a large array's pages rather than copying them): a list of blocks joined at the end
+    held the input twice, 651 MB to read 10⁷ 3D waypoints (the points are 240 MB)."""
+
+    GROWTH = 1.25                   # capacity overshoot at most a quarter (resize zeroes what it adds)
+
+    def __init__(self, shape: tuple, dtype):
+        self.data = np.zeros((0,) + shape, dtype=dtype)
+        self.n = 0
+
+    def add(self, rows: np.ndarray) -> None:
+        need = self.n + len(rows)
+        if need > len(self.data):
+            grown = max(need, int(self.GROWTH * len(self.data)), 1024)
+            self.data.resize((grown,) + self.data.shape[1:], refcheck=False)   # no view of it exists
+        self.data[self.n:need] = rows
+        self.n = need
+
+    def result(self) -> np.ndarray:
+        self.data.resize((self.n,) + self.data.shape[1:], refcheck=False)
+        data, self.data = self.data, None
+        return data
 
 
 def _refuse(lines, bad, first_line, delimiter, width, wanted, labels, source):
