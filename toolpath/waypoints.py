@@ -109,6 +109,16 @@ class Merged:
     kept: np.ndarray | None = field(default=None, repr=False)   # input index of every kept waypoint
 
 
+def _squared_edges(P: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
+    """Squared lengths of the edges of ``P``, in chunks: the edge vectors of 10⁷ 3D points at once
+    would take 240 MB."""
+    d2 = np.empty(max(len(P) - 1, 0))
+    for s in range(0, len(d2), chunk):
+        E = np.diff(P[s:s + chunk + 1], axis=0)
+        d2[s:s + len(E)] = np.einsum("ij,ij->i", E, E)
+    return d2
+
+
 def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: bool = False) -> Merged:
     """Drop waypoints closer than ``rel_tol`` × (bounding-box diagonal) to their predecessor.
 
@@ -142,8 +152,7 @@ def merge_duplicates(wp: Waypoints, rel_tol: float = DEFAULT_MERGE_TOL, closed: 
     tol = max(rel_tol * diag, noise)
     keep = np.arange(len(P))
     while len(keep) >= 2:
-        E = np.diff(P if len(keep) == len(P) else P[keep], axis=0)
-        d2 = np.einsum("ij,ij->i", E, E)
+        d2 = _squared_edges(P if len(keep) == len(P) else P[keep])
         # Edge (k, k+1) of the kept chain is too short; squares compare where they cannot underflow.
         short = np.flatnonzero(d2 <= tol * tol if tol > 1e-150 else np.sqrt(d2) <= tol)
         if len(short) == 0:
