@@ -178,7 +178,7 @@ def test_incremental_pass_equals_a_full_pass(monkeypatch, seed, alpha, closed):
             assert len(patched) == before + 1                # took the incremental path, no fallback
             full = real(path, layout, alpha_, None, None)
             g, h = out.geometry, full.geometry
-            for name in passes.Geometry.FIELDS:
+            for name in ("lo", "hi", "rad", "dev", "local"):
                 assert np.array_equal(getattr(g, name), getattr(h, name))
             assert np.array_equal(np.hstack(g.ends(path.points, np.arange(path.n_segments))),
                                   np.hstack(h.ends(path.points, np.arange(path.n_segments))))

@@ -97,8 +97,11 @@ def test_incremental_pass_falls_back_to_windows_explicitly():
     carried.known[outside] = False
     assert passes._patch(path, layout, 0.5, carried, changed, fresh) is None
     got = passes.check_once(path, layout, 0.5, changed, carried)
-    for name in passes.Geometry.FIELDS:
+    for name in ("lo", "hi", "rad", "dev", "local"):
         np.testing.assert_array_equal(getattr(got.geometry, name), getattr(full.geometry, name))
+    every = np.arange(path.n_segments)
+    for x, y in zip(got.geometry.ends(path.points, every), full.geometry.ends(path.points, every)):
+        np.testing.assert_array_equal(x, y)
     assert np.array_equal(got.overlap_pairs, full.overlap_pairs[np.isin(full.overlap_pairs, changed).any(axis=1)])
     carried.known = None                                      # nothing known: also the windows
     assert passes._patch(path, layout, 0.5, carried, changed, fresh) is None

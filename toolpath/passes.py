@@ -100,13 +100,15 @@ class Geometry:
 
     A region is kept as its axis-aligned box in single precision, rounded outward (``lo``, ``hi``: the
     broad phase's input), its radius, and its overshoots ``before`` and ``after`` the edge, from which
-    :meth:`ends` rebuilds the axis exactly as :func:`toolpath.bounds.bounding_regions` made it: 40
-    bytes a segment in 3D where the axis ends and the boxes took 72 (at 10⁷ segments, 320 MB less)."""
+    :meth:`ends` rebuilds the axis exactly as :func:`toolpath.bounds.bounding_regions` made it: 24
+    bytes a segment in 3D where the axis ends and the boxes took 72 (at 10⁷ segments, 480 MB less).
+    The overshoots are None while all are 0, as they are on every path at α = ½ seen so far (the
+    control points project inside their edge)."""
 
     lo: np.ndarray
     hi: np.ndarray
-    before: np.ndarray
-    after: np.ndarray
+    before: np.ndarray | None
+    after: np.ndarray | None
     rad: np.ndarray
     dev: np.ndarray
     local: np.ndarray
@@ -116,8 +118,20 @@ class Geometry:
 
     @classmethod
     def empty(cls, m: int, d: int) -> "Geometry":
-        return cls(np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32), np.empty(m),
-                   np.empty(m), np.empty(m), np.empty(m), np.zeros(m, dtype=bool))
+        return cls(np.empty((m, d), dtype=np.float32), np.empty((m, d), dtype=np.float32), None, None,
+                   np.empty(m), np.empty(m), np.zeros(m, dtype=bool))
+
+    def set_overshoots(self, at, before: np.ndarray, after: np.ndarray) -> None:
+        """Store the overshoots of segments ``at`` (an absent array holds zeros: made when one is not)."""
+        for name, values in (("before", before), ("after", after)):
+            if getattr(self, name) is None and values.any():
+                setattr(self, name, np.zeros(len(self.rad)))
+            if getattr(self, name) is not None:
+                getattr(self, name)[at] = values
+
+    def _overshoot(self, name: str, seg: np.ndarray) -> np.ndarray:
+        values = getattr(self, name)
+        return np.zeros(len(seg)) if values is None else values[seg]
 
     def ends(self, points: np.ndarray, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The axis ends ``a``, ``b`` of the regions of segments ``seg`` of the path through ``points``:
@@ -126,7 +140,8 @@ class Geometry:
         p0, p1 = points[seg], points[(seg + 1) % len(points)]
         E = p1 - p0
         axis = E / edge_lengths(E)[:, None]
-        return p0 - self.before[seg, None] * axis, p1 + self.after[seg, None] * axis
+        before, after = self._overshoot("before", seg), self._overshoot("after", seg)
+        return p0 - before[:, None] * axis, p1 + after[:, None] * axis
 
     def after_refine(self, todo: np.ndarray, m_new: int, changed: np.ndarray) -> "Geometry":
         """The same segments in the numbering after halving the edges ``todo`` (sorted): those not
@@ -136,10 +151,11 @@ class Geometry:
         old = np.flatnonzero(keep)
         new = old + np.searchsorted(todo, old)
         fields = [getattr(self, name) for name in self.FIELDS]
-        out = Geometry(*(np.zeros((m_new,) + x.shape[1:], dtype=x.dtype) for x in fields),
-                       known=np.zeros(m_new, dtype=bool))
+        out = Geometry(*(None if x is None else np.zeros((m_new,) + x.shape[1:], dtype=x.dtype)
+                         for x in fields), known=np.zeros(m_new, dtype=bool))
         for name, src in zip(self.FIELDS, fields):
-            getattr(out, name)[new] = src[old]
+            if src is not None:
+                getattr(out, name)[new] = src[old]
         out.known[new] = True
         out.known[changed] = False
         return out
@@ -152,7 +168,8 @@ def _regions_into(geo: Geometry, at, curve: Curve, alpha: float, rows=slice(None
     ext = bounds.segment_extents(curve, True, f)
     reg = bounds.bounding_regions(curve, True, ext)
     geo.lo[at], geo.hi[at] = boxes32(reg.a[rows], reg.b[rows], reg.radius[rows])
-    geo.before[at], geo.after[at], geo.rad[at] = ext.before[rows], ext.after[rows], reg.radius[rows]
+    geo.set_overshoots(at, ext.before[rows], ext.after[rows])
+    geo.rad[at] = reg.radius[rows]
     geo.dev[at] = bounds.deviation_bounds(curve, True, f, ext)[rows]
     if alpha != 0.5:
         bad = np.zeros(curve.n_segments, dtype=bool)
