@@ -82,9 +82,12 @@ def _certify(prep: Prepared, corners: str, overlaps: str, corners_found=None):
     or extreme edges) is an input error."""
     from toolpath.certify import certify
     from toolpath.report import input_error, input_lines, input_origin
+    # Every waypoint kept: the input lines are the waypoints' own (no copy, 80 MB at 10⁷ waypoints).
+    every = not prep.merged.merged and not prep.merged.dropped_closing
+    lines = prep.waypoints.lines if every else input_lines(prep)[1]
     try:
         return certify(prep.waypoints.points, prep.alpha, prep.closed, corners, overlaps,
-                       origin=input_origin(prep), corners_found=corners_found, lines=input_lines(prep)[1])
+                       origin=input_origin(prep), corners_found=corners_found, lines=lines)
     except (UsageError, InputError):         # ValueErrors too, but already the user's own message
         raise
     except ValueError as exc:
