@@ -100,8 +100,8 @@ class Geometry:
 
     A region is kept as its axis-aligned box in single precision, rounded outward (``lo``, ``hi``: the
     broad phase's input), its radius, and its overshoots ``before`` and ``after`` the edge, from which
-    :meth:`ends` rebuilds the axis exactly as :func:`toolpath.bounds.bounding_regions` made it: 24
-    bytes a segment in 3D where the axis ends and the boxes took 72 (at 10⁷ segments, 480 MB less).
+    :meth:`ends` rebuilds the axis exactly as :func:`toolpath.bounds.bounding_regions` made it: 32
+    bytes a region in 3D where its axis ends, radius and boxes took 80 (at 10⁷ segments, 480 MB less).
     The overshoots are None while all are 0, as they are on every path at α = ½ seen so far (the
     control points project inside their edge)."""
 

@@ -274,7 +274,7 @@ def read_table(text, source: str, columns: str | None = None,
 class _Rows:
     """Rows appended block by block to one array that grows in place (``ndarray.resize``: ``realloc``,
     which moves a large array's pages rather than copying them): a list of blocks joined at the end
-    held the input twice, 651 MB to read 10⁷ 3D waypoints (the points are 240 MB)."""
+    held the input twice: 651 MB to read 10⁷ 3D waypoints (the points are 240 MB), 385 MB so."""
 
     GROWTH = 1.25                   # capacity overshoot at most a quarter (resize zeroes what it adds)
 
