@@ -66,11 +66,11 @@ TARGETS = {
                    "_interior_normal", "_spanning", "_check_normal"],
         tests=_CERTIFY_TESTS, env={}),
     "pairs.py": dict(
-        functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_outward32"],
+        functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_overlap", "_outward32"],
         tests=_CERTIFY_TESTS, env={}),
     "passes.py": dict(
-        functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent"],
-        tests=_CERTIFY_TESTS, env={}),
+        functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent", "Geometry.ends"],
+        tests=_CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
     "certify.py": dict(
         functions=["Certificate.certified", "_changed_after"],
         tests=_CERTIFY_TESTS, env={}),
