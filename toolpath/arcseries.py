@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compensated_cumsum"]
+__all__ = ["compensated_cumsum", "horner"]
 
 _EPS = np.finfo(float).eps
 
@@ -201,3 +201,15 @@ def _two_diff(a: np.ndarray, b: float) -> tuple[np.ndarray, np.ndarray]:
     d = a - b
     bb = a - d
     return d, (a - (d + bb)) + (bb - b)
+
+
+def horner(coef, x: np.ndarray) -> np.ndarray:
+    """``coef[0] + x·(coef[1] + x·(coef[2] + x·coef[3]))`` in that order of operations (a fixed order,
+    so that the numpy twin of the kernel and the placement get the very bits they got before)."""
+    out = coef[3] * x
+    out += coef[2]
+    out *= x
+    out += coef[1]
+    out *= x
+    out += coef[0]
+    return out

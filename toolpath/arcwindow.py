@@ -20,7 +20,7 @@ import numpy as np
 from toolpath.arcseries import (_ATOL_ROUNDING, _BRACKET, _BUILD_CHUNK, _CHEAP_STEPS, _KNOTS, _KX,
                                 _PANEL_RTOL, _TINY, _TRUNCATED, _VALUES_TO_F, _VALUES_TO_KF, _VALUES_TO_KV,
                                 _WEIGHTS, _clenshaw_rows, _panels, _two_diff, _two_product,
-                                compensated_cumsum)
+                                compensated_cumsum, horner)
 
 __all__: list[str] = []       # the windows are ArcLength's (toolpath.arclength)
 
@@ -153,13 +153,7 @@ class _Window:
         th = r - self._gF0[j]
         th *= self._gIW[j]
         np.clip(th, 0.0, 1.0, out=th)
-        A = np.take(self._gA, j, axis=1)
-        x = A[3] * th
-        x += A[2]
-        x *= th
-        x += A[1]
-        x *= th
-        x += A[0]
+        x = horner(np.take(self._gA, j, axis=1), th)
         np.clip(x, -1.0, 1.0, out=x)
         x = self._newton(p, r, x, atol)
         a, b = self._pa[p], self._pb[p]

@@ -9,7 +9,7 @@ import numpy as np
 from toolpath.arcseries import _EPS
 from toolpath.curve import Curve
 from toolpath.path import Path
-from toolpath.placement import _TOLERANCE_BYTES, _endpoint, windowed_polyline
+from toolpath.placement import _TOLERANCE_BYTES, _endpoint, part_bounds, windowed_polyline
 from toolpath.sizes import _check_size, sample_limit
 
 __all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline"]
@@ -57,10 +57,14 @@ def _chord_bounds(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, 
     return out
 
 
+def _einsum_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.einsum("ijk,ijk->ij", a, b)
+
+
 def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.ndarray, P1: np.ndarray,
                         pieces: int = 4) -> np.ndarray:
-    # (The control points as toolpath.placement.part_bounds forms them, but with einsum's sums: on top of
-    # it, the small paths' bounds would move by a rounding and `smooth samples/helix3d.csv` its bytes.)
+    # (With einsum's sums, as before the windowed placement came: its fixed-order sums would move the
+    # small paths' bounds by a rounding and `smooth samples/helix3d.csv` its bytes.)
     m = curve.n_segments
     if not len(u0):
         return np.zeros(0)
@@ -73,24 +77,8 @@ def _chord_bounds_block(curve: Curve, u0: np.ndarray, u1: np.ndarray, P0: np.nda
     ub = np.where(k == nparts[chord] - 1, u1[chord], base[chord] + k + 1)
     seg = np.minimum(np.floor(ua).astype(np.intp), m - 1)
     ta, tb = ua - seg, ub - seg
-    c0, c1, c2, c3 = (c[seg][:, None, :] for c in curve._coef)   # (parts, 1, d)
-    A = P0[chord][:, None, :]
-    AB = P1[chord][:, None, :] - A
-    h = ((tb - ta) / pieces)[:, None, None]
-    t = ta[:, None, None] + (tb - ta)[:, None, None] * (np.arange(pieces) / pieces)[None, :, None]
-    # Taylor coefficients at each sub-arc start: C(t + hτ) = x0 + e1 τ + e2 τ² + e3 τ³, τ in [0, 1].
-    x0 = ((c3 * t + c2) * t + c1) * t + c0 - A                   # relative to the chord start
-    e1 = ((3 * c3 * t + 2 * c2) * t + c1) * h
-    e2 = (3 * c3 * t + c2) * (h * h)
-    e3 = c3 * (h * h * h)
-    L2 = np.einsum("ijk,ijk->ij", AB, AB)[:, 0]
-    inv = np.where(L2 > 0, 1.0 / np.where(L2 > 0, L2, 1.0), 0.0)[:, None]
-    best = np.zeros(len(chord))
-    # Bézier control points of that cubic: x0, x0 + e1/3, x0 + (2e1 + e2)/3, x0 + e1 + e2 + e3.
-    for w in (x0, x0 + e1 / 3.0, x0 + (2 * e1 + e2) / 3.0, x0 + e1 + e2 + e3):
-        lam = np.clip(np.einsum("ijk,ijk->ij", w, AB) * inv, 0.0, 1.0)
-        r = w - lam[..., None] * AB
-        best = np.maximum(best, np.einsum("ijk,ijk->ij", r, r).max(axis=1))
+    coef = np.stack([c[seg] for c in curve._coef])
+    best = part_bounds(coef, ta, tb, P0[chord], P1[chord], pieces, dot=_einsum_dot)
     starts = np.flatnonzero(np.concatenate([[True], chord[1:] != chord[:-1]]))
     bound = np.zeros(len(u0))
     bound[chord[starts]] = np.sqrt(np.maximum.reduceat(best, starts))

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from toolpath.arcseries import horner
 from toolpath.curve import Curve
 from toolpath.sizes import _check_size, sample_limit
 
@@ -102,14 +103,7 @@ def _cells(coef: np.ndarray, K: int) -> np.ndarray:
 
 def _eval(coef: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Points of the segments of ``coef`` (4, n, d) at local t (n,), Horner in Curve's order."""
-    t = t[:, None]
-    out = coef[3] * t
-    out += coef[2]
-    out *= t
-    out += coef[1]
-    out *= t
-    out += coef[0]
-    return out
+    return horner(coef, t[:, None])
 
 
 def _locate(curve, phi: np.ndarray, tau: np.ndarray, seg: np.ndarray, K: int):
@@ -135,7 +129,7 @@ def _locate(curve, phi: np.ndarray, tau: np.ndarray, seg: np.ndarray, K: int):
 
 
 def part_bounds(coef: np.ndarray, ta: np.ndarray, tb: np.ndarray, A: np.ndarray, B: np.ndarray,
-                pieces: int = 4) -> np.ndarray:
+                pieces: int = 4, dot=None) -> np.ndarray:
     """Squared upper bound of the distance from the chord ``A → B`` of the part ``[ta, tb]`` of every
     segment of ``coef`` (4, parts, d).
 
@@ -143,7 +137,11 @@ def part_bounds(coef: np.ndarray, ta: np.ndarray, tb: np.ndarray, A: np.ndarray,
     lies in the convex hull of its own Bézier control points. The distance to a line *segment* (a convex
     set) is a convex function, so its maximum over a hull is reached at a control point: the maximum
     over the control points bounds the true deviation; refining by ``pieces`` makes the hull hug the
-    curve (overestimate ≈ 1/pieces²)."""
+    curve (overestimate ≈ 1/pieces²).
+
+    ``dot``: the row-wise dot product (default: sums in a fixed order, so the bound cannot depend on how
+    the chords are cut into windows)."""
+    _dot_ = _dot if dot is None else dot
     c0, c1, c2, c3 = (c[:, None, :] for c in coef)                        # (parts, 1, d)
     A = A[:, None, :]
     AB = B[:, None, :] - A
@@ -154,14 +152,14 @@ def part_bounds(coef: np.ndarray, ta: np.ndarray, tb: np.ndarray, A: np.ndarray,
     e1 = ((3 * c3 * t + 2 * c2) * t + c1) * h
     e2 = (3 * c3 * t + c2) * (h * h)
     e3 = c3 * (h * h * h)
-    L2 = _dot(AB, AB)
+    L2 = _dot_(AB, AB)
     inv = np.where(L2 > 0, 1.0 / np.where(L2 > 0, L2, 1.0), 0.0)
     best = np.zeros(len(ta))
     # Bézier control points of that cubic: x0, x0 + e1/3, x0 + (2e1 + e2)/3, x0 + e1 + e2 + e3.
     for w in (x0, x0 + e1 / 3.0, x0 + (2 * e1 + e2) / 3.0, x0 + e1 + e2 + e3):
-        lam = np.clip(_dot(w, AB) * inv, 0.0, 1.0)
+        lam = np.clip(_dot_(w, AB) * inv, 0.0, 1.0)
         r = w - lam[..., None] * AB
-        best = np.maximum(best, _dot(r, r).max(axis=1))
+        best = np.maximum(best, _dot_(r, r).max(axis=1))
     return best
 
 
