@@ -7,7 +7,8 @@ from setuptools import Extension, setup
 ARC_FLAGS = ["-fno-math-errno"]
 
 setup(ext_modules=[Extension("toolpath._arckernel", ["toolpath/_arckernel.c"], optional=True,
-                             extra_compile_args=ARC_FLAGS),
+                             extra_compile_args=ARC_FLAGS, depends=["toolpath/_strictfp.h"]),
                    Extension("toolpath._broadphase", ["toolpath/_broadphase.c"], optional=True),
                    Extension("toolpath._feedkernel", ["toolpath/_feedkernel.c"], optional=True),
-                   Extension("toolpath._arcfit", ["toolpath/_arcfit.c"], optional=True)])
+                   Extension("toolpath._arcfit", ["toolpath/_arcfit.c"], optional=True,
+                             depends=["toolpath/_strictfp.h"])])

@@ -16,12 +16,7 @@
 #include <math.h>
 #include <stdint.h>
 
-/* Never a contraction into FMA: the results must be those of numpy's separate products and sums. */
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(__clang__)
-#pragma clang fp contract(off)
-#endif
+#include "_strictfp.h"    /* no FMA contraction: the exact products and sums of numpy */
 
 #define TP_ARCFIT_ABI 1
 #define LINE 1

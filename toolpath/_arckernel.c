@@ -23,14 +23,10 @@
 #include <stdint.h>
 #include <string.h>
 
-/* Never a contraction into FMA (even with -march=native in CFLAGS), which would break the exact products
- * and sums of tp_step. (sqrt without its errno branch, so that the node loops vectorize, comes from
- * -fno-math-errno in setup.py: GCC 12 ignores "no-math-errno" in this pragma.) */
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(__clang__)
-#pragma clang fp contract(off)
-#endif
+/* No FMA contraction (it would break the exact products and sums of tp_step). sqrt without its errno
+ * branch, so that the node loops vectorize, comes from -fno-math-errno in setup.py: GCC 12 ignores
+ * "no-math-errno" in a pragma. */
+#include "_strictfp.h"
 
 /* The hot loops run on vectors; where the CPU has AVX2 they are twice as wide (same operations in the
  * same order, so the same results; no FMA). */
