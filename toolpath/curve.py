@@ -221,8 +221,12 @@ class Curve(Pieces):
         if self._lead_edge is None and self._trail_edge is None or self.closed:
             a_head, a_tail = (a[-1], a[0]) if self.closed else (a[0], a[-1])
         else:
-            a_head = a[0] if self._lead_edge is None else edge_lengths(head[None])[0] ** self.alpha
-            a_tail = a[-1] if self._trail_edge is None else edge_lengths(tail[None])[0] ** self.alpha
+            # The same array power as the spans of the whole path: a scalar's ``x ** α`` is libm's pow,
+            # the array's at α = ½ is sqrt, and the two differ by an ulp on some lengths (a window's
+            # segment would then not be the whole curve's).
+            outer = edge_lengths(np.stack([head, tail])) ** self.alpha
+            a_head = a[0] if self._lead_edge is None else outer[0]
+            a_tail = a[-1] if self._trail_edge is None else outer[1]
         a_prev = np.concatenate([[a_head], a[:-1]])
         a_next = np.concatenate([a[1:], [a_tail]])
         v = self.breaks
