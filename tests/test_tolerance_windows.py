@@ -52,8 +52,7 @@ def test_default_polyline_does_not_depend_on_the_window(monkeypatch, tmp_path, c
     src = tmp_path / "in.csv"
     write_csv(src, _points(n, dim, kind, seed=case))
     outputs = []
-    # (Closed paths in windows of 16 segments give other bytes with --step too: not the placement's.)
-    for window in (1 << 16, 1000, 64) if "--closed" in extra else (1 << 16, 1000, 64, 16):
+    for window in (1 << 16, 1000, 64, 16):
         monkeypatch.setattr(path_module, "WINDOW", window)
         out = tmp_path / f"out{window}.csv"
         res = CliRunner().invoke(cli, ["smooth", str(src), "-q", "-o", str(out), *extra])
