@@ -24,6 +24,8 @@ import dataclasses
 
 from toolpath.errors import InputError, UsageError
 
+__all__ = ["candidates", "fastest", "header_lines", "TOLERANCE_FRACTIONS"]
+
 #: Fractions of the user's tolerance tried as chord tolerances.
 TOLERANCE_FRACTIONS = (1.0, 0.5, 0.2)
 

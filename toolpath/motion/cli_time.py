@@ -6,6 +6,8 @@ import json
 
 import click
 
+__all__ = ["format_summary", "time_command"]
+
 _BIND_NAMES = {"feed": "at the programmed feed", "machine_velocity": "capped by an axis's max rate",
                "acceleration": "accelerating (junctions, short blocks, stops)",
                "lookahead": "held back by the planner's look-ahead", "rapid": "rapids", "dwell": "dwells"}

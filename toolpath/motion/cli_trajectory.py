@@ -15,6 +15,8 @@ import numpy as np
 
 from toolpath.errors import UsageError
 
+__all__ = ["GCODE_EXTENSIONS", "machine_limits", "output_kind", "smooth_trajectory", "trajectory_options"]
+
 GCODE_EXTENSIONS = (".nc", ".ngc", ".gcode", ".tap")
 
 

@@ -27,6 +27,8 @@ from toolpath.motion import grbl, splines
 from toolpath.motion.machine import Machine
 from toolpath.motion.program import read_program
 
+__all__ = ["MODEL", "predict", "summarize"]
+
 MODEL = {"grbl": "Grbl 1.1h planner: junction deviation, 15-block look-ahead, per-axis limits, arcs at $12",
          "marlin": "Grbl-derived planner (Marlin's is one): junction deviation, 15-block look-ahead, "
                    "per-axis limits",

@@ -37,6 +37,9 @@ import numpy as np
 from toolpath.motion import program as prog
 from toolpath.motion.machine import Machine
 
+__all__ = ["ARC_ANGULAR_TRAVEL_EPSILON", "arc_segments", "BLOCK_BUFFER_SIZE", "blocks", "DWELL_TIME_STEP", "expand",
+           "junction_speed_sqr", "LOOKAHEAD", "MINIMUM_FEED_RATE", "MINIMUM_JUNCTION_SPEED", "simulate", "trapezoid"]
+
 BLOCK_BUFFER_SIZE = 16
 LOOKAHEAD = BLOCK_BUFFER_SIZE - 1      # blocks in the buffer when a block is taken, itself included
 MINIMUM_FEED_RATE = 1.0 / 60           # mm/s (config.h: 1 mm/min)

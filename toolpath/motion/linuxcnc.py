@@ -54,6 +54,9 @@ import numpy as np
 from toolpath.motion import grbl, linuxcnc_blend as lb, program as prog
 from toolpath.motion.machine import Machine
 
+__all__ = ["GAP_CYCLES", "KINK_RATIO", "MODEL", "RATIO_NORMAL", "RATIO_TANGENTIAL", "SHARP_CORNER", "simulate",
+           "TP_MIN_SEGMENT_CYCLES"]
+
 MODEL = ("LinuxCNC 2.9 trajectory planner (documented rules): blend arcs within G64 P between lines, tangent "
          "joints, arc speed limits, 1.02 servo periods per segment; line-arc blends approximated")
 TP_MIN_SEGMENT_CYCLES = 1.02

@@ -25,6 +25,9 @@ import numpy as np
 
 from toolpath.errors import InputError, UsageError
 
+__all__ = ["AXES", "CONTROLLERS", "FACTORY", "GRBL", "LINUXCNC", "load_machine", "Machine", "MACHINE_NAMES",
+           "MARLIN", "TOML_KEYS"]
+
 AXES = ("X", "Y", "Z")
 CONTROLLERS = ("grbl", "linuxcnc", "marlin", "generic")
 MACHINE_NAMES = ("grbl", "linuxcnc", "marlin")

@@ -24,6 +24,8 @@ import numpy as np
 from toolpath.errors import InputError
 from toolpath.io.gcodein import read_words, strip_comments
 
+__all__ = ["KIND_NAMES", "MM_PER_INCH", "Moves", "read_program"]
+
 RAPID, LINE, CW, CCW, DWELL, SYNC, SPLINE = 0, 1, 2, 3, 4, 5, 6
 KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop",
               SPLINE: "spline"}

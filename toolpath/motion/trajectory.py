@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["column_names", "MAX_ROWS", "sample_times", "trajectory"]
+
 #: Refuse to make more rows than this (a mistyped rate).
 MAX_ROWS = 50_000_000
 
