@@ -76,7 +76,7 @@ TARGETS = {
         tests=_CERTIFY_TESTS, env={}),
     "bounds.py": dict(
         functions=["frame", "segment_extents", "hull_bounds", "deviation_bounds", "bounding_regions",
-                   "loose_line_constant", "cap_constant", "segment_distances"],
+                   "loose_line_constant", "cap_constant", "segment_distances", "_point_segment", "_as3"],
         tests=["tests/test_mutation_guards.py", "tests/test_oracles.py::test_segment_distance_known_values",
                "tests/test_oracles.py::test_segment_distances_equal_an_exact_case_analysis",
                "tests/test_oracles.py::test_every_region_contains_the_dense_curve_of_its_segment",
@@ -84,7 +84,8 @@ TARGETS = {
                "tests/test_bounds.py::test_constants_of_section_4",
                "tests/test_bounds.py::test_eq8_bounds_the_end_cap",
                "tests/test_bounds.py::test_deviation_bound_is_sound_and_close",
-               "tests/test_split_certify.py::test_deviation_bounds_of_a_path_window_by_window"],
+               "tests/test_split_certify.py::test_deviation_bounds_of_a_path_window_by_window",
+               "tests/test_mutation_kill_bounds.py"],
         env={}),
     "distance.py": dict(
         functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq"],
@@ -111,9 +112,13 @@ TARGETS = {
         tests=["tests/test_mutation_guards_arclength.py"],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "chords.py": dict(
-        functions=["tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds"],
+        functions=["tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds", "_chord_bounds_block"],
         tests=["tests/test_mutation_guards_arclength.py"],
         env={"TOOLPATH_NO_KERNEL": "1"}),
+    "placement.py": dict(
+        functions=["part_bounds", "_bounds", "_dot", "windowed_polyline"],
+        tests=["tests/test_tolerance_windows.py"],
+        env={}),
 }
 
 SWAP_COMPARE = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
