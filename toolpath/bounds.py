@@ -260,58 +260,35 @@ def cap_constant(alpha: float) -> float:
 
 # --- geometry helpers shared by the certifier and the clearance check -------------------------------------
 def segment_distances(a0, a1, b0, b1) -> np.ndarray:
-    """Distances between segments ``[a0, a1]`` and ``[b0, b1]`` (row-wise, any dimension, vectorized).
+    """Distances between segments ``[a0, a1]`` and ``[b0, b1]`` (row-wise, 2D or 3D, vectorized),
+    degenerate segments included.
 
-    Closest points of two segments (Ericson, *Real-Time Collision Detection*, §5.1.9), degenerate
-    segments included.
+    Every candidate is a distance between real points of the two segments, so none is below the minimum,
+    and together they contain it: the four endpoint–segment distances, and the distance to ``[b0, b1]``
+    of the foot on ``[a0, a1]`` of the common perpendicular, with s from the cross-product form
+    ``s = ((b0 − a0) × d2)·n / |n|²``, ``n = d1 × d2`` (2D rows as z = 0). That s is accurate to about
+    eps/sin θ and the foot moves only sin θ across the other line per unit of s, so the candidate is
+    right to about eps·|a0 − b0| even for near-parallel segments that cross. (The closest-point form
+    A·E − B² of Ericson, §5.1.9, used before, put s on such pairs off by 1e-7 of the length, 2D and 3D,
+    above the capsules' 2·SAFETY·L padding: unsound.)
     """
     a0, a1, b0, b1 = (np.asarray(v, dtype=float) for v in (a0, a1, b0, b1))
     d1 = a1 - a0
     d2 = b1 - b0
     r = a0 - b0
-    A = np.einsum("ij,ij->i", d1, d1)
-    E = np.einsum("ij,ij->i", d2, d2)
-    F = np.einsum("ij,ij->i", d2, r)
-    C = np.einsum("ij,ij->i", d1, r)
-    Bd = np.einsum("ij,ij->i", d1, d2)
-    tinyA = A <= 1e-300
-    tinyE = E <= 1e-300
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = A * E - Bd * Bd
-        # Any denom > 0 is solved: a relative threshold (1e-14·A·E) sent nearly parallel segments that
-        # cross to s = 0, overestimating their distance (by ~4e-8 of the length at an angle of 1e-7:
-        # unsound). Near-parallel rounding only moves s along the segments; t and s are re-clamped.
-        s = np.where(denom > 0, np.clip((Bd * F - C * E) / denom, 0, 1), 0.0)
-        t = np.where(tinyE, 0.0, (Bd * s + F) / E)
-        s = np.where(t < 0, np.clip(-C / A, 0, 1), np.where(t > 1, np.clip((Bd - C) / A, 0, 1), s))
-        t = np.clip(t, 0, 1)
-        s = np.where(tinyA, 0.0, s)
-        t = np.where(tinyA & ~tinyE, np.clip(F / E, 0, 1), t)
-        s = np.where(tinyE & ~tinyA, np.clip(-C / A, 0, 1), s)   # [b0, b1] a point: its foot on [a0, a1]
-    s = np.nan_to_num(s)
-    t = np.nan_to_num(t)
-    diff = (a0 + s[:, None] * d1) - (b0 + t[:, None] * d2)
-    out = edge_lengths(diff)
-    # Near-parallel segments that cross: the A·E − B² form above puts s off by far more than its rounding
-    # (measured: 1e-8 of the length on 3D pairs 1e-7 apart in angle, above the capsules' 2·SAFETY·L
-    # padding: unsound). Every candidate below is a distance between real points of the two segments,
-    # so none is below the minimum, and together they contain it: the four endpoint–segment distances
-    # and the foot of the common perpendicular on [a0, a1], s from the cross-product form
-    # s = ((b0 − a0) × d2)·n / |n|², n = d1 × d2, accurate to about eps/sin θ (2D rows as z = 0).
-    out = np.minimum(out, np.minimum(np.minimum(_point_segment(a0, b0, d2), _point_segment(a1, b0, d2)),
-                                     np.minimum(_point_segment(b0, a0, d1), _point_segment(b1, a0, d1))))
-    if a0.shape[1] in (2, 3):
-        u, v, w = (_as3(x) for x in (d1, d2, b0 - a0))
-        n = np.cross(u, v)
-        nn = np.einsum("ij,ij->i", n, n)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            sc = np.einsum("ij,ij->i", np.cross(w, v), n) / np.where(nn > 0, nn, 1.0)
-        inner = np.flatnonzero((nn > 0) & (sc > 0) & (sc < 1))
-        if len(inner):
-            foot = a0[inner] + sc[inner, None] * d1[inner]
-            out[inner] = np.minimum(out[inner], _point_segment(foot, b0[inner], d2[inner]))
-    # Rows of tiny segments (merge tolerance 0): A·E, a fourth power of their lengths, underflows and the
-    # closest points above degrade; they are recomputed on their differences scaled by a power of two.
+    out = np.minimum(np.minimum(_point_segment(a0, b0, d2), _point_segment(a1, b0, d2)),
+                     np.minimum(_point_segment(b0, a0, d1), _point_segment(b1, a0, d1)))
+    u, v, w = (_as3(x) for x in (d1, d2, -r))
+    n = np.cross(u, v)
+    nn = np.einsum("ij,ij->i", n, n)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sc = np.einsum("ij,ij->i", np.cross(w, v), n) / np.where(nn > 0, nn, 1.0)
+    inner = np.flatnonzero((nn > 0) & (sc > 0) & (sc < 1))
+    if len(inner):
+        foot = a0[inner] + sc[inner, None] * d1[inner]
+        out[inner] = np.minimum(out[inner], _point_segment(foot, b0[inner], d2[inner]))
+    # Rows of tiny segments (merge tolerance 0): |n|², a fourth power of their lengths, underflows and the
+    # interior candidate is lost; they are recomputed on their differences scaled by a power of two.
     big = np.maximum(np.abs(d1).max(axis=1), np.maximum(np.abs(d2).max(axis=1), np.abs(r).max(axis=1)))
     rows = np.flatnonzero((big < 2.0 ** -240) & (big > 0))
     if len(rows):
@@ -332,6 +309,8 @@ def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
 
 def _as3(x: np.ndarray) -> np.ndarray:
     """Rows of 2 or 3 coordinates as 3D rows (z = 0 for 2D)."""
+    if x.shape[1] not in (2, 3):
+        raise ValueError(f"segments must have 2 or 3 coordinates, these have {x.shape[1]}")
     return x if x.shape[1] == 3 else np.column_stack([x, np.zeros(len(x))])
 
 
