@@ -65,7 +65,7 @@ def write_curve(ctx, prep, fmt, outs, out, report, *, corners, overlaps, obs, cl
     if fmt == "gcode":
         from toolpath.gcode.cli_glue import write_gcode_output
         from toolpath.report import certification_status
-        motion_report = write_gcode_output(out, prep, cert.pieces, gcode, tolerance,
+        motion_report = write_gcode_output(out, prep, cert.path, gcode, tolerance,
                                            decimals, certification_status(cert), machine)
         for message in (motion_report or {}).get("warnings", []):
             warn(ctx, message)

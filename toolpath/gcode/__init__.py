@@ -23,10 +23,11 @@ from toolpath.gcode.motion import Motion, dense_points, plan_lines, plan_lines_p
 from toolpath.gcode.settings import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
                                      MIN_ARC_RADIUS, GcodeSettings, check_motion_supported)
 from toolpath.gcode.writer import check_safe_z_reach, render, write_program
+from toolpath.gcode.pathplan import check_budget, plan_path
 
 __all__ = ["ARC_RADIUS_TOL", "DEFAULT_FEED", "DEFAULT_PLUNGE", "DEFAULT_SAFE_Z", "DIALECTS",
            "DIALECT_NAMES", "Dialect", "GcodeSettings", "Motion", "dense_points", "get_dialect", "plan",
-           "plan_arcs", "plan_lines", "plan_splines", "plan_timed", "render", "render_curves",
+           "plan_arcs", "plan_lines", "plan_path", "plan_splines", "plan_timed", "render", "render_curves",
            "render_timed", "write_program"]
 
 
@@ -38,15 +39,7 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     check_safe_z_reach(max((float(c.points[:, 2].max()) for c in curves if c.dim == 3), default=0.0), s)
     # ... and coordinates too large to print (the curve lies in the hull of its Bézier control points).
     check_writable(max((float(np.abs(c.bezier).max()) for c in curves), default=0.0), s.decimals)
-    tol = s.path_tolerance                      # the tolerance less the controller's blending
-    budget = tol - s.print_error
-    # Arcs move by about two print errors (rounded end points and centres), lines by one.
-    needed = (2 if s.motion == "arcs" else 1) * s.print_error
-    if tol <= needed:
-        raise UsageError(f"--tolerance {s.tolerance:g} is not above the print precision "
-                         f"({needed:.2g} {s.units} at {s.decimals} decimals for {s.motion}"
-                         + (f", of which the moves get {tol:g}" if tol != s.tolerance else "")
-                         + "); use more --decimals or a larger --tolerance")
+    tol, budget = check_budget(s)
     if s.motion == "splines":
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":

@@ -137,25 +137,30 @@ def check_before_planning(fmt: str, prep, opts: dict, tolerance=None, decimals=N
     check_safe_z_reach(top, s)
 
 
-def write_gcode_output(output, prep, curves, opts: dict, tolerance=None, decimals=None,
+def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=None,
                        certification=None, machine=None) -> dict | None:
     """Plan, check everything, then write the program atomically, a chunk of moves at a time.
 
-    With a ``machine`` (:class:`toolpath.motion.Machine`) the fastest program it runs within the
-    tolerance is written (:mod:`toolpath.motion.choose`) and its ``motion`` report returned."""
-    from toolpath.gcode import plan, render_curves, write_program
+    ``path`` is the certified :class:`toolpath.path.Path`: the program is planned from it window by
+    window (:func:`toolpath.gcode.plan_path`), never its whole curve at once. With a ``machine``
+    (:class:`toolpath.motion.Machine`) the fastest program it runs within the tolerance is written
+    (:mod:`toolpath.motion.choose`, which renders whole candidate programs from the pieces as Curves)
+    and its ``motion`` report returned."""
+    from toolpath.gcode import plan_path, render_curves, write_program
+    from toolpath.gcode.pathplan import scale_path
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
-    header = {"input": wp.source, "waypoints": len(wp), "pieces": len(curves), "closed": prep.closed,
+    header = {"input": wp.source, "waypoints": len(wp), "pieces": path.n_pieces, "closed": prep.closed,
               "alpha": prep.alpha, "certification": certification}
     s = settings_from(opts, tolerance, decimals, wp.units, header)
-    scaled = scale_curves(curves, _unit_factor(wp.units, s.units))
+    factor = _unit_factor(wp.units, s.units)
     if machine is None:
-        pieces = plan(scaled, s)
+        pieces = plan_path(scale_path(path, factor), s)
         with atomic_output(output) as stream:
             write_program(stream, pieces, s)
         return None
     from toolpath.motion.choose import fastest
+    scaled = scale_curves(path.curve().pieces(), factor)
     text, motion = fastest(lambda settings: render_curves(scaled, settings), s, machine, wp.source)
     with atomic_output(output) as stream:
         stream.write(text)
