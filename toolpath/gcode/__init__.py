@@ -23,7 +23,7 @@ from toolpath.gcode.motion import Motion, dense_points, plan_lines, plan_lines_p
 from toolpath.gcode.settings import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
                                      MIN_ARC_RADIUS, GcodeSettings, check_motion_supported)
 from toolpath.gcode.writer import check_safe_z_reach, render, write_program
-from toolpath.gcode.pathplan import check_budget, plan_path
+from toolpath.gcode.pathplan import check_arc_floor, check_budget, plan_path
 
 __all__ = ["ARC_RADIUS_TOL", "DEFAULT_FEED", "DEFAULT_PLUNGE", "DEFAULT_SAFE_Z", "DIALECTS",
            "DIALECT_NAMES", "Dialect", "GcodeSettings", "Motion", "dense_points", "get_dialect", "plan",
@@ -43,14 +43,7 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
     if s.motion == "splines":
         return [plan_splines(c) for c in curves]
     if s.motion == "arcs":
-        from toolpath.chords import rounding_floor
-        # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
-        # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
-        floor = rounding_floor(np.concatenate([c.points for c in curves])) if curves else 0.0
-        if tol / 16 < floor:
-            raise UsageError(f"--tolerance {s.tolerance:g} is below what --arcs can fit on coordinates of "
-                             f"this magnitude (at least {16 * floor * s.tolerance / tol:.3g}); use a "
-                             "larger --tolerance")
+        check_arc_floor(np.concatenate([c.points for c in curves]) if curves else np.empty((0, 2)), tol, s)
         # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
         return plan_arcs_pieces(curves, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
                                 radius_tol=ARC_RADIUS_TOL[s.units])

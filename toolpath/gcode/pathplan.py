@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from toolpath.chords import rounding_floor
 from toolpath.errors import UsageError
 from toolpath.gcode.arcwin import plan_arcs_path
 from toolpath.gcode.motion import SPLINE, Motion, as3d, plan_lines_pieces
@@ -20,7 +21,7 @@ from toolpath.gcode.settings import ARC_RADIUS_TOL, MIN_ARC_RADIUS, GcodeSetting
 from toolpath.gcode.writer import check_safe_z_reach
 from toolpath.path import Path
 
-__all__ = ["check_budget", "plan_path", "scale_path"]
+__all__ = ["check_arc_floor", "check_budget", "plan_path", "scale_path"]
 
 
 def scale_path(path: Path, factor: float) -> Path:
@@ -45,6 +46,17 @@ def check_budget(s: GcodeSettings) -> tuple[float, float]:
                          + (f", of which the moves get {tol:g}" if tol != s.tolerance else "")
                          + "); use more --decimals or a larger --tolerance")
     return tol, budget
+
+
+def check_arc_floor(points: np.ndarray, tol: float, s: GcodeSettings) -> None:
+    """Refuse an --arcs tolerance below what the fit can resolve on coordinates ``points``."""
+    # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
+    # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
+    floor = rounding_floor(points)
+    if tol / 16 < floor:
+        raise UsageError(f"--tolerance {s.tolerance:g} is below what --arcs can fit on coordinates of "
+                         f"this magnitude (at least {16 * floor * s.tolerance / tol:.3g}); use a "
+                         "larger --tolerance")
 
 
 def _max_bezier(path: Path) -> float:
@@ -93,14 +105,7 @@ def plan_path(path: Path, settings: GcodeSettings) -> list[Motion]:
     if s.motion == "splines":
         return _splines(path)
     if s.motion == "arcs":
-        from toolpath.chords import rounding_floor
-        # The fit's dense points lie within tol/16 of the curve: below the coordinates' rounding every
-        # fit fails by rounding alone, and the greedy fit crawls one sample at a time.
-        floor = rounding_floor(P)
-        if tol / 16 < floor:
-            raise UsageError(f"--tolerance {s.tolerance:g} is below what --arcs can fit on coordinates of "
-                             f"this magnitude (at least {16 * floor * s.tolerance / tol:.3g}); use a "
-                             "larger --tolerance")
+        check_arc_floor(P, tol, s)
         # Every move is checked as printed (rounded ends, printed I J): the whole tolerance is the budget.
         return plan_arcs_path(path, tol, rmin=MIN_ARC_RADIUS[s.units], decimals=s.decimals,
                               radius_tol=ARC_RADIUS_TOL[s.units])
