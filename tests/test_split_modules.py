@@ -1,6 +1,7 @@
-"""Modules small and named for what they do (issue 20): the façade, the command line and the plotting
-split by purpose, each under ~450 lines with an ``__all__`` naming only what it defines or re-exports,
-and no function written twice across the pieces of a split."""
+"""Modules small and named for what they do (issue 20): every module of the package (the façade, the
+command line, the plotting, the certifier, the samplers, the G-code writer, each split by purpose) under
+~450 lines with an ``__all__`` naming only what it defines or re-exports, and no function written twice
+across the pieces of a split."""
 
 from __future__ import annotations
 
@@ -15,19 +16,19 @@ from tests.conftest import ROOT
 PACKAGE = ROOT / "toolpath"
 MAX_LINES = 450
 
-#: The modules this rule is checked on here (the ones split or given ``__all__`` by issue 20's module
-#: work); the certifier's and the samplers' modules are split in their own changes.
-MODULES = sorted(
-    [p for p in (PACKAGE / "plot").glob("*.py")]
-    + [p for p in (PACKAGE / "io").glob("*.py")]
-    + [PACKAGE / f"{name}.py" for name in (
-        "__init__", "__main__", "api", "arguments", "results", "cli", "cli_common", "cli_smooth", "cli_plot",
-        "waypoints", "curve", "path", "report", "progress", "errors", "compiled", "broadphase")])
+#: Every module of the package.
+MODULES = sorted(PACKAGE.rglob("*.py"))
 #: Groups of modules made from one module: a function or class is defined in one of them only.
 SPLITS = {
     "plot": sorted((PACKAGE / "plot").glob("*.py")),
     "api": [PACKAGE / f"{n}.py" for n in ("api", "arguments", "results")],
-    "cli": [PACKAGE / f"{n}.py" for n in ("cli", "cli_common", "cli_smooth", "cli_plot")],
+    "cli": [PACKAGE / f"{n}.py" for n in ("cli", "cli_common", "cli_smooth", "cli_plot", "cli_keyframes")],
+    "certify": [PACKAGE / f"{n}.py" for n in ("frame", "rules", "pairs", "passes", "certify")],
+    "obstacles": [PACKAGE / f"{n}.py" for n in ("distance", "obstacles", "clearance")],
+    "arclength": [PACKAGE / f"{n}.py" for n in ("arcseries", "arcwindow", "arclength", "sampling", "chords",
+                                                 "placement", "sizes")],
+    "gcode writer": [PACKAGE / "gcode" / f"{n}.py" for n in ("writer", "settings", "movetext", "envelope")],
+    "feed": [PACKAGE / "motion" / f"{n}.py" for n in ("feed", "feed_passes")],
 }
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["join_blocks", "number_block", "text_block", "varying_block", "word_block"]
+
 _POINT, _MINUS, _SPACE = ord("."), ord("-"), ord(" ")
 
 

@@ -18,6 +18,9 @@ from toolpath.gcode.dialects import DIALECT_NAMES
 from toolpath.gcode.settings import GcodeSettings
 from toolpath.gcode.writer import check_safe_z_reach
 
+__all__ = ["check_before_planning", "GCODE_EXTENSIONS", "gcode_options", "is_gcode_path", "NAMES", "parse_envelope",
+           "read_text_options", "scale_curves", "settings_from", "write_gcode_output", "write_timed_output"]
+
 GCODE_EXTENSIONS = (".nc", ".ngc", ".gcode", ".tap")
 
 _OPTIONS = [

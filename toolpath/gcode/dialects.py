@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 from toolpath.errors import UsageError
 
+__all__ = ["Dialect", "DIALECT_NAMES", "DIALECTS", "get_dialect"]
+
 
 @dataclass(frozen=True)
 class Dialect:

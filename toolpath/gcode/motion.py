@@ -14,6 +14,9 @@ import numpy as np
 from toolpath.curve import Curve
 from toolpath.errors import UsageError
 
+__all__ = ["as3d", "dense_points", "Motion", "plan_lines", "plan_lines_pieces", "plan_splines", "plan_timed",
+           "printed_centres"]
+
 LINE, CW, CCW, SPLINE, DWELL = 1, 2, 3, 5, 6   # DWELL: a timed hold (G4 P seconds)
 
 

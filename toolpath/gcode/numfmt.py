@@ -13,6 +13,9 @@ import numpy as np
 
 from toolpath.errors import UsageError
 
+__all__ = ["check_writable", "exact_decimals", "format_counts", "format_one", "format_values", "integer_digits",
+           "MAX_DECIMALS", "quantize", "REL_ERROR"]
+
 #: Integer counts beyond this cannot be held exactly in a double; refuse rather than print garbage.
 _MAX_COUNT = 2.0 ** 52
 
