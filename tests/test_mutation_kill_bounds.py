@@ -37,3 +37,25 @@ def test_near_parallel_crossing_2d_segments_meet():
     q0, q1 = c - fb[:, None] * L[:, None] * v, c + (1 - fb)[:, None] * L[:, None] * v
     got = bounds.segment_distances(p0, p1, q0, q1)
     assert np.all(got <= 2 * bounds.SAFETY * L + 1e-12 * np.abs(c).max())
+
+
+def test_tiny_crossing_segments_are_measured_by_rescaling():
+    """Segments of length about 2^-300 (a merge tolerance of 0 keeps them) that cross: |n|², a fourth
+    power of their lengths, underflows to 0, so only the rescaled computation finds that they meet."""
+    rng = np.random.default_rng(11)
+    n = 200
+    scale = 2.0 ** -300
+    c = rng.uniform(-1, 1, (n, 2)) * scale
+    th = rng.uniform(0, 2 * np.pi, n)
+    da = rng.uniform(0.05, 1.5, n)
+    L = rng.uniform(1, 4, n) * scale
+    u = np.column_stack([np.cos(th), np.sin(th)])
+    v = np.column_stack([np.cos(th + da), np.sin(th + da)])
+    fa, fb = rng.uniform(0.2, 0.8, (2, n))
+    p0, p1 = c - fa[:, None] * L[:, None] * u, c + (1 - fa)[:, None] * L[:, None] * u
+    q0, q1 = c - fb[:, None] * L[:, None] * v, c + (1 - fb)[:, None] * L[:, None] * v
+    got = bounds.segment_distances(p0, p1, q0, q1)
+    assert np.all(got <= 1e-9 * L)
+    # ... and the same pairs at ordinary scale give the same distances, scaled (power-of-two exactness).
+    big = bounds.segment_distances(p0 / scale, p1 / scale, q0 / scale, q1 / scale)
+    assert np.allclose(got / scale, big, rtol=0, atol=1e-12)
