@@ -59,3 +59,9 @@ def test_tiny_crossing_segments_are_measured_by_rescaling():
     # ... and the same pairs at ordinary scale give the same distances, scaled (power-of-two exactness).
     big = bounds.segment_distances(p0 / scale, p1 / scale, q0 / scale, q1 / scale)
     assert np.allclose(got / scale, big, rtol=0, atol=1e-12)
+    # Tiny segments apart, by up to 1000 of their lengths across and along (so |a0 − b0| is what sets the
+    # scale in some rows, the segments' own lengths in others): the scaled computation, scaled back.
+    off = rng.uniform(-1000, 1000, (n, 2)) * (10.0 ** rng.uniform(-3, 0, n))[:, None] * L[:, None]
+    far = bounds.segment_distances(p0, p1, q0 + off, q1 + off)
+    want = bounds.segment_distances(p0 / scale, p1 / scale, (q0 + off) / scale, (q1 + off) / scale) * scale
+    assert np.all(np.abs(far - want) <= 1e-9 * (want + L))
