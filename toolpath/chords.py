@@ -9,8 +9,8 @@ import numpy as np
 from toolpath.arcseries import _EPS
 from toolpath.curve import Curve
 from toolpath.path import Path
-from toolpath.placement import _TOLERANCE_BYTES, _endpoint, part_bounds, windowed_polyline
-from toolpath.sizes import _check_size, sample_limit
+from toolpath.placement import _TOLERANCE_BYTES, _endpoint, part_bounds, split_failing, windowed_polyline
+from toolpath.sizes import _check_size
 
 __all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline"]
 
@@ -179,24 +179,9 @@ def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, s
     # only the new halves are checked again.
     P = vertices(u)
     bad = np.flatnonzero(_chord_deviation_bounds(curve, u, P) > tol)
-    # A chord that fails by rounding fails again in both halves: its splits would double every round (at
-    # a tolerance near the rounding of the coordinates, 10⁵ vertices for an optimum of 900, then memory
-    # exhausted). Twice the vertices placed (and at least 10⁴ more) is far more than genuine splits need.
-    cap = min(2 * len(u) + 10_000, sample_limit(curve.dim, _TOLERANCE_BYTES))
-    for _ in range(max_splits):
-        if not len(bad):
-            return P, u, optimum
-        mids = 0.5 * (u[bad] + u[bad + 1])
-        if np.any((mids <= u[bad]) | (mids >= u[bad + 1])) or len(u) + len(bad) > cap:
-            break
-        X = curve(mids)
-        at = bad + 1 + np.arange(len(bad))              # where the midpoints land in the new order
-        u = np.insert(u, bad + 1, mids)
-        P = np.insert(P, bad + 1, X, axis=0)
-        halves = np.concatenate([at - 1, at])           # the two halves of every split chord
-        fail = _chord_bounds(curve, u[halves], u[halves + 1], P[halves], P[halves + 1]) > tol
-        bad = np.sort(halves[fail])
-    raise ValueError(f"tolerance {tol:g} is too small for double precision on this curve")
+    P, u = split_failing(curve, u, P, bad, tol, max_splits, curve,
+                         lambda u0, u1, P0, P1: _chord_bounds(curve, u0, u1, P0, P1))
+    return P, u, optimum
 
 
 def rounding_floor(points: np.ndarray) -> float:

@@ -30,7 +30,7 @@ from toolpath.arcseries import horner
 from toolpath.curve import Curve
 from toolpath.sizes import _check_size, sample_limit
 
-__all__ = ["part_bounds", "windowed_polyline"]
+__all__ = ["part_bounds", "split_failing", "windowed_polyline"]
 
 _RUN = 1 << 14              # segments a run of a Curve (a Path is read by its windows)
 _PARTS = 1 << 14            # chord parts per block of the bound
@@ -317,19 +317,32 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
     ratio = ratio[:-1]
     # 5. Chords still failing: split at their parameter midpoints; only the new halves are checked again.
     bad = np.flatnonzero(ratio > 1)
+    X, u = split_failing(curve, u, X, bad, tol, max_splits, lambda m: _points_at(curve, m),
+                         lambda u0, u1, P0, P1: _bounds(curve, u0, u1, P0, P1, tol))
+    return X, u, optimum
+
+
+def split_failing(curve, u: np.ndarray, X: np.ndarray, bad: np.ndarray, tol: float, max_splits: int, points,
+                  bound) -> tuple[np.ndarray, np.ndarray]:
+    """Split the chords ``bad`` (indices into ``u``) at their parameter midpoints until ``bound`` (chords
+    ``u0, u1, P0, P1`` → upper bounds of their distance from the curve) passes all; chords that passed
+    keep their vertices, so only the new halves are checked again. Returns (vertices, parameters).
+
+    A chord that fails by rounding fails again in both halves: its splits would double every round (at a
+    tolerance near the rounding of the coordinates, 10⁵ vertices for an optimum of 900, then memory
+    exhausted). Twice the vertices placed (and at least 10⁴ more) is far more than genuine splits need."""
     cap = min(2 * len(u) + 10_000, sample_limit(curve.dim, _TOLERANCE_BYTES))
     for _ in range(max_splits):
         if not len(bad):
-            return X, u, optimum
+            return X, u
         mids = 0.5 * (u[bad] + u[bad + 1])
         if np.any((mids <= u[bad]) | (mids >= u[bad + 1])) or len(u) + len(bad) > cap:
             break
-        Xm = _points_at(curve, mids)
-        at = bad + 1 + np.arange(len(bad))
+        Xm = points(mids)
+        at = bad + 1 + np.arange(len(bad))              # where the midpoints land in the new order
         u = np.insert(u, bad + 1, mids)
         X = np.insert(X, bad + 1, Xm, axis=0)
-        halves = np.concatenate([at - 1, at])
+        halves = np.concatenate([at - 1, at])           # the two halves of every split chord
         halves.sort()
-        fail = _bounds(curve, u[halves], u[halves + 1], X[halves], X[halves + 1], tol) > tol
-        bad = halves[fail]
+        bad = halves[bound(u[halves], u[halves + 1], X[halves], X[halves + 1]) > tol]
     raise ValueError(f"tolerance {tol:g} is too small for double precision on this curve")
