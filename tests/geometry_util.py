@@ -61,3 +61,19 @@ def polyline_self_intersects(pts: np.ndarray, closed: bool = False) -> bool:
     lo2, hi2 = np.minimum(r, t), np.maximum(r, t)
     box = (lo1 <= hi2).all(axis=1) & (lo2 <= hi1).all(axis=1)
     return bool((box & (d1 * d2 <= eps) & (d3 * d4 <= eps)).any())
+
+
+def tally_certified_crossings(cases, per_segment: int = 48) -> tuple[int, int, int]:
+    """(certified, uncertified, uncertified that really cross) over ``cases``, each ``(label, certified,
+    bezier)``: the certifier's verdict and the planar Bézier segments of the curve it judged. A certified
+    case whose dense polyline crosses itself fails here, naming its label."""
+    certified = uncertified = uncertified_crossing = 0
+    for label, is_certified, B in cases:
+        crossing = polyline_self_intersects(dense_polyline([B], per_segment))
+        if is_certified:
+            certified += 1
+            assert not crossing, f"{label}: certified but the dense curve crosses itself"
+        else:
+            uncertified += 1
+            uncertified_crossing += crossing
+    return certified, uncertified, uncertified_crossing

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import random_walk
-from tests.geometry_util import dense_polyline, polyline_self_intersects
+from tests.geometry_util import dense_polyline, polyline_self_intersects, tally_certified_crossings
 from tests.shapes import clean_contour, figure_eight, hairpin, helix_ramp, tight_spiral, smooth_random_path
 from toolpath.certify import certify
 from toolpath.pairs import candidate_pairs, regions_overlap
@@ -145,18 +145,12 @@ def _smooth_random_path(n, seed):
 
 
 def _end_to_end(seeds, n):
-    certified = uncert = uncert_cross = 0
-    for seed in seeds:
-        P = _smooth_random_path(n, seed) if seed % 2 else random_walk(n, 2, 8.0, seed)
-        c = certify(P)
-        crossing = polyline_self_intersects(dense_polyline([Curve(P).bezier], 48))
-        if c.certified:
-            certified += 1
-            assert not crossing, f"seed {seed}: certified but the dense curve crosses itself"
-        else:
-            uncert += 1
-            uncert_cross += crossing
-    return certified, uncert, uncert_cross
+    def cases():
+        for seed in seeds:
+            P = _smooth_random_path(n, seed) if seed % 2 else random_walk(n, 2, 8.0, seed)
+            yield f"seed {seed}", certify(P).certified, Curve(P).bezier
+
+    return tally_certified_crossings(cases())
 
 
 def test_every_certified_random_path_is_free_of_crossings():

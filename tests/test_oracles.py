@@ -12,7 +12,7 @@ import pytest
 
 from tests.shapes import smooth_random_path
 from tests.conftest import random_walk
-from tests.geometry_util import bezier_points, dense_polyline, polyline_self_intersects
+from tests.geometry_util import bezier_points, dense_polyline, polyline_self_intersects, tally_certified_crossings
 from toolpath import bounds
 from toolpath.certify import certify
 from toolpath.rules import corner_violations
@@ -193,22 +193,17 @@ def _embed(P2, seed):
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("alpha", [0.5, 0.75, 1.0])
 def test_certified_paths_really_do_not_cross(alpha, dim):
-    certified = uncertified = uncertified_crossing = 0
-    for seed in range(80):
-        P2 = _smooth_path(12, seed) if seed % 2 else random_walk(12, 2, 8.0, seed)
-        P = P2 if dim == 2 else _embed(P2, seed)[0]
-        c = certify(P, alpha=alpha)
-        B = Curve(P, alpha=alpha).bezier
-        if dim == 3:                                        # back into the plane (rounding only)
-            Q = _embed(P2, seed)[1]
-            B = ((B - np.array([1.0, -2.0, 3.0])) @ Q)[..., :2]
-        crossing = polyline_self_intersects(dense_polyline([B], 48))
-        if c.certified:
-            certified += 1
-            assert not crossing, f"seed {seed}: certified but the dense curve crosses itself"
-        else:
-            uncertified += 1
-            uncertified_crossing += crossing
+    def cases():
+        for seed in range(80):
+            P2 = _smooth_path(12, seed) if seed % 2 else random_walk(12, 2, 8.0, seed)
+            P = P2 if dim == 2 else _embed(P2, seed)[0]
+            B = Curve(P, alpha=alpha).bezier
+            if dim == 3:                                    # back into the plane (rounding only)
+                Q = _embed(P2, seed)[1]
+                B = ((B - np.array([1.0, -2.0, 3.0])) @ Q)[..., :2]
+            yield f"seed {seed}", certify(P, alpha=alpha).certified, B
+
+    certified, uncertified, uncertified_crossing = tally_certified_crossings(cases())
     # Not vacuous: many paths are certified, and many of the others really cross (a certifier that
     # certified everything would fail above).
     assert certified >= 10 and uncertified_crossing >= 5, (certified, uncertified, uncertified_crossing)
