@@ -33,52 +33,55 @@
 #define TP_FEED_ABI 5
 #define MAXDIM 3
 #define MAXROWS (6 + 6 * MAXDIM)
+/* Inlined into passes() for each dimension: with dim a constant the per-axis loops unroll. */
+#define INLINE static inline __attribute__((always_inline))
 
 int64_t tp_feed_abi(void) { return TP_FEED_ABI; }
 
 /* Rows a[j] x + b[j] y <= 1 of one interval; returns their number. inv_a: 1/amax per axis (0: no
    limit), inv_v2: 1/vmax² per axis (0: none), inv_f2: 1/feed². Speed rows first: their first row
    bounds x, and their merge is the tightest bound of x alone. */
-static int interval_rows(int dim, const double *P, const double *Q, double H, const double *inv_a,
+INLINE int interval_rows(int dim, const double *P, const double *Q, double H, const double *inv_a,
                          const double *inv_v2, double inv_f2, double *a, double *b)
 {
     /* r_j of C'ᵢ² (the product of two quadratics in Bernstein form), per source (axes, feed), merged
-       by the coefficient-wise maximum: with x, y >= 0 a row of larger coefficients implies the others. */
+       by the coefficient-wise maximum: with x, y >= 0 a row of larger coefficients implies the others.
+       (Constant factors are multiplications: a division costs several, and this runs per interval.) */
+    static const double A5[5] = {1.0, 0.8, 0.6, 0.4, 0.2}, B5[5] = {0.2, 0.4, 0.6, 0.8, 1.0};
     double R[5], F[5] = {0, 0, 0, 0, 0};
     for (int j = 0; j < 5; j++) R[j] = -INFINITY;
     for (int i = 0; i < dim; i++) {
         double q0 = Q[i], q1 = Q[dim + i], q2 = Q[2 * dim + i];
-        double r[5] = {q0 * q0, q0 * q1, (q0 * q2 + 2.0 * q1 * q1) / 3.0, q1 * q2, q2 * q2};
-        for (int j = 0; j < 5; j++) {
-            F[j] += r[j];
-            if (inv_v2[i] > 0 && r[j] * inv_v2[i] > R[j]) R[j] = r[j] * inv_v2[i];
-        }
+        double r[5] = {q0 * q0, q0 * q1, (q0 * q2 + 2.0 * q1 * q1) * (1.0 / 3.0), q1 * q2, q2 * q2};
+        double s = inv_v2[i];
+        for (int j = 0; j < 5; j++) F[j] += r[j];
+        if (s > 0)
+            for (int j = 0; j < 5; j++) R[j] = r[j] * s > R[j] ? r[j] * s : R[j];
     }
     for (int j = 0; j < 5; j++)
         if (F[j] * inv_f2 > R[j]) R[j] = F[j] * inv_f2;
+    /* All 6 + 6 dim rows, a row of zeros (an axis without a limit) or of negative coefficients
+       included: they hold for every x, y >= 0, and a fixed count lets the loops over rows unroll. */
     int n = 0;
-    for (int j = 0; j <= 5; j++) {
-        double aj = j < 5 ? (5 - j) * R[j] / 5.0 : 0.0;
-        double bj = j > 0 ? j * R[j - 1] / 5.0 : 0.0;
-        if (aj > 0 || bj > 0) { a[n] = aj; b[n] = bj; n++; }
-    }
+    a[n] = R[0]; b[n] = 0.0; n++;                              /* e_0 = r_0 x: first (see X) */
+    for (int j = 1; j < 5; j++) { a[n] = A5[j] * R[j]; b[n] = B5[j - 1] * R[j - 1]; n++; }
+    a[n] = 0.0; b[n] = R[4]; n++;
     double k = 0.5 / H;
     for (int i = 0; i < dim; i++) {
-        double s = inv_a[i];
-        if (!(s > 0)) continue;
-        double p0 = P[i], p1 = P[dim + i], q0 = Q[i], q1 = Q[dim + i], q2 = Q[2 * dim + i];
-        double ga[3] = {p0 - q0 * k, 0.5 * p1 - q1 * k, -q2 * k};
-        double gb[3] = {q0 * k, 0.5 * p0 + q1 * k, p1 + q2 * k};
+        double s = inv_a[i] > 0 ? inv_a[i] : 0.0;
+        double p0 = P[i], p1 = P[dim + i], q0 = Q[i] * k, q1 = Q[dim + i] * k, q2 = Q[2 * dim + i] * k;
+        double ga[3] = {(p0 - q0) * s, (0.5 * p1 - q1) * s, -q2 * s};
+        double gb[3] = {q0 * s, (0.5 * p0 + q1) * s, (p1 + q2) * s};
         for (int j = 0; j < 3; j++) {
-            a[n] = -ga[j] * s; b[n] = -gb[j] * s; n++;      /* decelerating side first: the backward */
-            a[n] = ga[j] * s; b[n] = gb[j] * s; n++;        /* pass is bound by it most often */
+            a[n] = -ga[j]; b[n] = -gb[j]; n++;      /* decelerating side first: the backward */
+            a[n] = ga[j]; b[n] = gb[j]; n++;        /* pass is bound by it most often */
         }
     }
     return n;
 }
 
 /* c t <= r narrows [lo, hi]. */
-static inline void clip(double *lo, double *hi, double c, double r)
+INLINE void clip(double *lo, double *hi, double c, double r)
 {
     if (c > 0) { double t = r / c; if (t < *hi) *hi = t; }
     else if (c < 0) { double t = r / c; if (t > *lo) *lo = t; }
@@ -88,7 +91,7 @@ static inline void clip(double *lo, double *hi, double c, double r)
 /* The feasible y of rows at a given x, within [0, Y]: [*ylo, *yhi]. A row divides only when it
    narrows the range (a product decides that first): most rows do not, and a division costs several
    multiplications. */
-static void y_range(int n, const double *a, const double *b, double x, double Y, double *ylo, double *yhi)
+INLINE void y_range(int n, const double *a, const double *b, double x, double Y, double *ylo, double *yhi)
 {
     double lo = 0.0, hi = Y;
     for (int j = 0; j < n; j++) {
@@ -98,6 +101,19 @@ static void y_range(int n, const double *a, const double *b, double x, double Y,
         else if (r < 0) lo = INFINITY;
     }
     *ylo = lo; *yhi = hi;
+}
+
+/* The largest y <= Y the rows allow at a given x (the forward pass's greedy step: only rows with b > 0
+   bound y from above; the forward pass keeps w_{k+1} >= 0 itself). */
+INLINE double y_max(int n, const double *a, const double *b, double x, double Y)
+{
+    double hi = Y;
+    for (int j = 0; j < n; j++)
+        if (b[j] > 0) {
+            double r = 1.0 - a[j] * x;
+            if (r < hi * b[j]) hi = r / b[j];
+        }
+    return hi;
 }
 
 /* max x over rows and 0 <= x <= X, 0 <= y <= Y by bisection: the fallback where Seidel's line solve
@@ -144,7 +160,7 @@ static double lp_max_x(int n, const double *a, const double *b, double X, double
    a > 0 (capped by X). It is the optimum when that point satisfies every row and the bound that
    binds does not grow as y falls (its b <= 0): x(y) = min over those rows is concave, so it cannot be
    larger at any y < Y. Returns −1 where that does not hold (then Seidel's method decides). */
-static double fast_max_x(int n, const double *a, const double *b, double X, double Y)
+INLINE double fast_max_x(int n, const double *a, const double *b, double X, double Y)
 {
     double x = X, bb = 0.0;
     for (int j = 0; j < n; j++) {
@@ -162,7 +178,7 @@ static double fast_max_x(int n, const double *a, const double *b, double X, doub
 /* The Bernstein data of the interval [t0, t1] of a segment, from its power basis c1, c2, c3 (dim each;
    C'(t) = c1 + 2 c2 t + 3 c3 t², C''(t) = 2 c2 + 6 c3 t) and its span a: C'(σ) = C'(t)/a and
    C''(σ) = C''(t)/a² (σ = knot + a t, Eq. 1). Returns the interval's width H in σ. */
-static double interval_data(int dim, const double *c1, const double *c2, const double *c3, double a,
+INLINE double interval_data(int dim, const double *c1, const double *c2, const double *c3, double a,
                             double t0, double t1, double *P, double *Q)
 {
     double ia = 1.0 / a, H = a * (t1 - t0);
@@ -206,12 +222,10 @@ static int segment_intervals(int64_t K, int64_t G, const double *e, int first, i
    arguments out of range.
    Rows are rebuilt in the forward pass: storing them would take 48 doubles per interval, and building
    them costs less than reading that back. */
-int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
-                       int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
-                       const double *inv_v2, double inv_f2, double *w, double *dt, double *c,
-                       uint8_t *reach)
+INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, const double *span,
+                      int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
+                      const double *inv_v2, double inv_f2, double *w, double *dt, double *c, uint8_t *reach)
 {
-    if (dim < 1 || dim > MAXDIM || K < 2 || G < 0 || K + 2 * G + 2 > MAXSEG) return -1;
     double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM], t0[MAXSEG], t1[MAXSEG];
     const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
     int64_t k = n;
@@ -224,9 +238,9 @@ int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, co
             if (k < 0) return -1;
             reach[k] = 0;
             if (q == 0 && first) { c[k] = 0.0; continue; }            /* an exact stop */
-            double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
+            double H = interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
                                      t1[q], P, Q);
-            int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+            int r = interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
             double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
             double x = fast_max_x(r, a, b, X, c[k + 1]);
             /* reach[k]: from x = c_k the rows allow y = c_{k+1} (the fast answer says so), so the
@@ -237,24 +251,39 @@ int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, co
     }
     if (k != 0) return -1;
     w[0] = 0.0;
+    double sq = 0.0;                                     /* √w_k, carried to the next interval */
     for (int64_t i = 0; i < m; i++) {
         int cnt = segment_intervals(K, G, e, pflags[i] & 1, pflags[i] & 2, t0, t1);
         int stop_after = i + 1 == m || (pflags[i + 1] & 1);
         for (int q = 0; q < cnt; q++, k++) {
-            double H = interval_data((int)dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
-                                     t1[q], P, Q);
+            double H = span[i] * (t1[q] - t0[q]);                 /* as interval_data has it */
             if (q == cnt - 1 && stop_after) w[k + 1] = 0.0;
             else if (reach[k] && w[k] == c[k]) w[k + 1] = c[k + 1];
             else {
-                int r = interval_rows((int)dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
-                double ylo, yhi;
-                y_range(r, a, b, w[k], c[k + 1], &ylo, &yhi);
+                interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q], t1[q], P, Q);
+                int r = interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+                double yhi = y_max(r, a, b, w[k], c[k + 1]);
                 w[k + 1] = yhi > 0 ? yhi : 0.0;
             }
-            dt[k] = 2.0 * H / (sqrt(w[k]) + sqrt(w[k + 1]));
+            double sq1 = sqrt(w[k + 1]);
+            dt[k] = 2.0 * H / (sq + sq1);
+            sq = sq1;
         }
     }
     return 0;
+}
+
+int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
+                       int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
+                       const double *inv_v2, double inv_f2, double *w, double *dt, double *c,
+                       uint8_t *reach)
+{
+    if (dim < 1 || dim > MAXDIM || K < 2 || G < 0 || K + 2 * G + 2 > MAXSEG) return -1;
+    switch (dim) {
+    case 1: return passes(n, m, 1, coef, span, K, G, e, pflags, inv_a, inv_v2, inv_f2, w, dt, c, reach);
+    case 2: return passes(n, m, 2, coef, span, K, G, e, pflags, inv_a, inv_v2, inv_f2, w, dt, c, reach);
+    default: return passes(n, m, 3, coef, span, K, G, e, pflags, inv_a, inv_v2, inv_f2, w, dt, c, reach);
+    }
 }
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_feedkernel",
