@@ -240,7 +240,8 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
             if (q == 0 && first) { c[k] = 0.0; continue; }            /* an exact stop */
             double H = interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
                                      t1[q], P, Q);
-            int r = interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+            const int r = 6 + 6 * dim;                 /* interval_rows' count, a constant */
+            interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
             double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
             double x = fast_max_x(r, a, b, X, c[k + 1]);
             /* reach[k]: from x = c_k the rows allow y = c_{k+1} (the fast answer says so), so the
@@ -261,7 +262,8 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
             else if (reach[k] && w[k] == c[k]) w[k + 1] = c[k + 1];
             else {
                 interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q], t1[q], P, Q);
-                int r = interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
+                const int r = 6 + 6 * dim;                 /* interval_rows' count, a constant */
+                interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
                 double yhi = y_max(r, a, b, w[k], c[k + 1]);
                 w[k + 1] = yhi > 0 ? yhi : 0.0;
             }
