@@ -30,7 +30,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#define TP_FEED_ABI 5
+#define TP_FEED_ABI 6
 #define MAXDIM 3
 #define MAXROWS (6 + 6 * MAXDIM)
 /* Inlined into passes() for each dimension: with dim a constant the per-axis loops unroll. */
@@ -194,28 +194,29 @@ INLINE double interval_data(int dim, const double *c1, const double *c2, const d
 }
 
 /* The intervals of segment i in order, into t0[], t1[] (returns their number): where a piece starts
-   (first), G + 1 intervals halving toward it (edges e[0] = 0 < e[1] < … < e[G + 1] = 1/K) in place of
+   (first), G + 1 intervals halving toward it (edges e[r]/K: e[0] = 0 < e[1] < … < e[G + 1] = 1) in place of
    the first uniform one; the uniform ones j/K … (j + 1)/K; where a piece ends (last), the mirror image.
    feed.py's _Grid lists the same intervals. */
 static int segment_intervals(int64_t K, int64_t G, const double *e, int first, int last, double *t0,
                              double *t1)
 {
     int n = 0;
+    double k = (double)K;
     if (first)
-        for (int64_t r = 0; r <= G; r++) { t0[n] = e[r]; t1[n] = e[r + 1]; n++; }
+        for (int64_t r = 0; r <= G; r++) { t0[n] = e[r] / k; t1[n] = e[r + 1] / k; n++; }
     for (int64_t j = first ? 1 : 0; j < K - (last ? 1 : 0); j++) {
-        t0[n] = (double)j / (double)K; t1[n] = (double)(j + 1) / (double)K; n++;
+        t0[n] = (double)j / k; t1[n] = (double)(j + 1) / k; n++;
     }
     if (last)
-        for (int64_t r = G; r >= 0; r--) { t0[n] = 1.0 - e[r + 1]; t1[n] = 1.0 - e[r]; n++; }
+        for (int64_t r = G; r >= 0; r--) { t0[n] = 1.0 - e[r + 1] / k; t1[n] = 1.0 - e[r] / k; n++; }
     return n;
 }
 
-#define MAXSEG 1024        /* intervals of one segment at most: K + 2G + 2 */
+#define MAXSEG 1024        /* intervals of one segment at most: K[i] + 2G + 2 */
 
 /* Both passes over one part of dimension dim <= 3 with m segments: their power bases coef (4 × m × dim,
-   C-contiguous; c0 unused) and spans (m); K uniform intervals per segment, G graded ones at every
-   exact stop with edges e (G + 2); pflags[i] bit 1: a piece starts at segment i (an exact stop: the
+   C-contiguous; c0 unused) and spans (m); K[i] uniform intervals on segment i, G graded ones at
+   every exact stop with edges e (G + 2, in units of 1/K[i]); pflags[i] bit 1: a piece starts at segment i (an exact stop: the
    part's start and every break), bit 2: a piece ends there. n: the number of intervals (the sum over
    the segments). Out: w (n + 1) the chosen σ̇² at the nodes, dt (n) the intervals' durations,
    2H/(√w_k + √w_{k+1}), c (n + 1) the backward bounds, reach (n) scratch. Returns 0, or −1 for
@@ -223,8 +224,9 @@ static int segment_intervals(int64_t K, int64_t G, const double *e, int first, i
    Rows are rebuilt in the forward pass: storing them would take 48 doubles per interval, and building
    them costs less than reading that back. */
 INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, const double *span,
-                      int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
-                      const double *inv_v2, double inv_f2, double *w, double *dt, double *c, uint8_t *reach)
+                      const int64_t *K, int64_t G, const double *e, const uint8_t *pflags,
+                      const double *inv_a, const double *inv_v2, double inv_f2, double *w, double *dt,
+                      double *c, uint8_t *reach)
 {
     double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM], t0[MAXSEG], t1[MAXSEG];
     const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
@@ -232,7 +234,7 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
     c[n] = 0.0;
     for (int64_t i = m - 1; i >= 0; i--) {
         int first = pflags[i] & 1;
-        int cnt = segment_intervals(K, G, e, first, pflags[i] & 2, t0, t1);
+        int cnt = segment_intervals(K[i], G, e, first, pflags[i] & 2, t0, t1);
         for (int q = cnt - 1; q >= 0; q--) {
             k--;
             if (k < 0) return -1;
@@ -254,7 +256,7 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
     w[0] = 0.0;
     double sq = 0.0;                                     /* √w_k, carried to the next interval */
     for (int64_t i = 0; i < m; i++) {
-        int cnt = segment_intervals(K, G, e, pflags[i] & 1, pflags[i] & 2, t0, t1);
+        int cnt = segment_intervals(K[i], G, e, pflags[i] & 1, pflags[i] & 2, t0, t1);
         int stop_after = i + 1 == m || (pflags[i + 1] & 1);
         for (int q = 0; q < cnt; q++, k++) {
             double H = span[i] * (t1[q] - t0[q]);                 /* as interval_data has it */
@@ -276,11 +278,13 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
 }
 
 int64_t tp_feed_passes(int64_t n, int64_t m, int64_t dim, const double *coef, const double *span,
-                       int64_t K, int64_t G, const double *e, const uint8_t *pflags, const double *inv_a,
-                       const double *inv_v2, double inv_f2, double *w, double *dt, double *c,
-                       uint8_t *reach)
+                       const int64_t *K, int64_t G, const double *e, const uint8_t *pflags,
+                       const double *inv_a, const double *inv_v2, double inv_f2, double *w, double *dt,
+                       double *c, uint8_t *reach)
 {
-    if (dim < 1 || dim > MAXDIM || K < 2 || G < 0 || K + 2 * G + 2 > MAXSEG) return -1;
+    if (dim < 1 || dim > MAXDIM || G < 0) return -1;
+    for (int64_t i = 0; i < m; i++)
+        if (K[i] < 2 || K[i] + 2 * G + 2 > MAXSEG) return -1;
     switch (dim) {
     case 1: return passes(n, m, 1, coef, span, K, G, e, pflags, inv_a, inv_v2, inv_f2, w, dt, c, reach);
     case 2: return passes(n, m, 2, coef, span, K, G, e, pflags, inv_a, inv_v2, inv_f2, w, dt, c, reach);

@@ -31,11 +31,13 @@ very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly th
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
 width h, but the largest admissible σ̈ changes along an interval, and one σ̈ for all of it must suit
 its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
-the same order, from the other side: it checks the limits at grid points only). The constant grows
-with how much the parameter speed |C'(σ)| varies inside a segment (uneven edge lengths). With
-``per_segment`` intervals per Catmull-Rom segment (default 24) the duration came out 0.1–1.5 % above
-the limit of a fine grid, and within 0.5 % of TOPP-RA's duration on the same curve at 1 to 64 grid points
-per segment, in 2D and 3D (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
+the same order, from the other side: it checks the limits at grid points only; measured here between
+h and h^1.5, mostly on the accelerating arcs). The constant grows with how much the parameter speed
+|C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives such segments more
+intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per segment, about 24 on
+average on certified walks); the duration came out 0.1–1.4 % above the limit of a fine grid (0.9 % on
+the benchmark's 10⁴-waypoint walk), and within 0.5 % of TOPP-RA's duration on the same curve at 16 to
+64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
 (w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
 halving toward the stop.
 
@@ -48,7 +50,8 @@ import functools
 
 import numpy as np
 
-from toolpath.motion.feed_passes import MAX_DIM, PER_SEGMENT, Grid, kernel_available, limits, passes, path_parts
+from toolpath.motion.feed_passes import (MAX_DIM, MAX_PER_SEGMENT, PER_SEGMENT, Grid, adaptive_counts,
+                                         kernel_available, limits, passes, path_parts)
 
 __all__ = ["PER_SEGMENT", "Profile", "feed_profile", "kernel_available"]
 
@@ -208,7 +211,7 @@ class Profile:
         return np.linalg.norm(vel, axis=1)
 
 
-def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int = PER_SEGMENT,
+def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int | None = None,
                  use_kernel: bool | None = None) -> Profile:
     """The time-optimal feed profile along a certified path.
 
@@ -221,7 +224,10 @@ def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int
     vmax, amax : per-axis velocity (units/s) and acceleration (units/s²) limits, one value per axis
         (or one for all); ``inf`` for no limit.
     jerk : not supported (must be None): the profile's acceleration steps at grid nodes.
-    per_segment : grid intervals per Catmull-Rom segment (>= 2).
+    per_segment : grid intervals per Catmull-Rom segment (2 to 1000), or None (the default): per
+        segment from how much its parameter speed varies
+        (:func:`~toolpath.motion.feed_passes.adaptive_counts`, 16 to 96; on certified walks about 24 on
+        average).
 
     Returns
     -------
@@ -244,10 +250,14 @@ def feed_profile(curves, *, feed: float, vmax, amax, jerk=None, per_segment: int
         raise ValueError("all pieces must have the same dimension")
     if not 1 <= dim <= MAX_DIM:
         raise ValueError(f"the feed profile takes paths of 1 to {MAX_DIM} axes, not {dim}")
-    per_segment = int(per_segment)
-    if per_segment < 2:
-        raise ValueError("per_segment must be at least 2 (a piece must not be a single interval)")
+    if per_segment is None:
+        counts = [adaptive_counts(c) for c in parts]
+    else:
+        counts = int(per_segment)
+        if not 2 <= counts <= MAX_PER_SEGMENT:
+            raise ValueError(f"per_segment must be 2 to {MAX_PER_SEGMENT} (a piece must not be a single "
+                             f"interval), got {counts}")
     feed, vmax, amax = limits(dim, feed, vmax, amax)
-    grid = Grid(parts, per_segment)
+    grid = Grid(parts, counts)
     w, dt = passes(grid, feed, vmax, amax, use_kernel)
     return Profile(grid, w, dt, feed, vmax, amax)

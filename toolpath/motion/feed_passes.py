@@ -16,19 +16,23 @@ import numpy as np
 from toolpath import compiled
 from toolpath.curve import Curve, join_pieces
 
-__all__ = ["ABI", "GRADED", "MAX_DIM", "PER_SEGMENT", "Grid", "kernel_available", "limits", "passes", "path_parts"]
+__all__ = ["ABI", "ADAPTIVE_BASE", "ADAPTIVE_MAX", "ADAPTIVE_MIN", "GRADED", "MAX_DIM", "MAX_PER_SEGMENT",
+           "PER_SEGMENT", "Grid", "adaptive_counts", "kernel_available", "limits", "passes", "path_parts"]
 
-ABI = 5                                  # tp_feed_abi() of toolpath/_feedkernel.c
+ABI = 6                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
-#: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter).
+#: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter) where one number is asked
+#: for; the default grid is adaptive (:func:`adaptive_counts`).
 PER_SEGMENT = 24
+#: The most intervals of one segment (the C passes' buffer: K + 2 GRADED + 2 <= 1024).
+MAX_PER_SEGMENT = 1000
 
 _LIB = compiled.library("_feedkernel", "tp_feed_abi", ABI, "the Python feed passes")
 if _LIB is not None:
     _P = ctypes.c_void_p
     _LIB.tp_feed_passes.restype = ctypes.c_int64
     _LIB.tp_feed_passes.argtypes = [ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _P, _P,
-                                    ctypes.c_int64, ctypes.c_int64, _P, _P, _P, _P, ctypes.c_double, _P,
+                                    _P, ctypes.c_int64, _P, _P, _P, _P, ctypes.c_double, _P,
                                     _P, _P, _P]
 
 
@@ -56,22 +60,56 @@ def path_parts(curves) -> list[Curve]:
 #: the start as slow as a ramp over all of it.
 GRADED = 10
 
+#: The default grid (``per_segment=None``): ``ADAPTIVE_BASE``·ρ² intervals on a segment whose parameter
+#: speed |C'(t)| varies by the factor ρ = max/min over it, within [ADAPTIVE_MIN, ADAPTIVE_MAX].
+ADAPTIVE_BASE = 13
+ADAPTIVE_MIN = 16
+ADAPTIVE_MAX = 96
+
+
+def adaptive_counts(c: Curve, base: int = ADAPTIVE_BASE, low: int = ADAPTIVE_MIN,
+                    top: int = ADAPTIVE_MAX) -> np.ndarray:
+    """Intervals per segment of ``c`` for the default grid: ``base``·ρ² within [low, top], ρ the ratio of
+    the largest to the smallest parameter speed |C'(t)| on the segment (at five points: this chooses a
+    grid, it bounds nothing; every grid keeps the limits).
+
+    Why the parameter speed: the profile is linear in σ̇² = v²/|C'(σ)|² on each interval, so where |C'|
+    varies inside a segment a motion at a steady or steadily growing speed v is far from linear in σ
+    there, and the grid's error (first order where an acceleration limit binds: module docstring of
+    :mod:`toolpath.motion.feed`) grows with it. Measured on the benchmark's certified walk (10⁴
+    waypoints, 8 per segment): the segment's time 1.5 % above a fine grid's at ρ < 1.1, 5.6 % at ρ
+    1.3–1.6, 11 % at ρ 1.6–2. With these counts: 235 000 intervals and 0.89 % above a grid of 192 per
+    segment, against 240 000 and 1.02 % at 24 everywhere; on other paths between 0.1 % and 1.4 %
+    (a 3D walk: 1.38 % against 1.15 % at 24, at 5 % fewer intervals)."""
+    coef = c.coef(0, c.n_segments)                          # (4, m, d): C'(t) = c1 + 2 c2 t + 3 c3 t²
+    t = np.array([0.0, 0.25, 0.5, 0.75, 1.0])[:, None, None]
+    d1 = coef[1] + t * (2.0 * coef[2] + 3.0 * t * coef[3])
+    speed2 = np.einsum("tmd,tmd->tm", d1, d1)
+    lo, hi = speed2.min(axis=0), speed2.max(axis=0)
+    rho2 = np.where(lo > 0, hi / np.where(lo > 0, lo, 1.0), np.inf)       # ρ²
+    return np.clip(np.round(base * np.minimum(rho2, 1e6)), low, top).astype(np.int64)
+
 
 class Grid:
-    """The intervals of all parts, in order along each: K per segment, uniform in the segment's t, the
-    first and last of every piece split toward the stop into ``GRADED`` halving ones. ``base``: the
-    first interval of every part; ``flags`` per part and segment (bit 1: a piece starts there, 2: ends).
-    Per interval (built on first use: the C passes enumerate the intervals themselves) its part,
-    segment ``seg``, local range [``t0``, ``t1``], the segment's span (σ = knot + span·t) and width ``H``
-    in σ; ``stop`` per node (the ends of every piece)."""
+    """The intervals of all parts, in order along each: ``K[p][i]`` on segment i of part p (one K for
+    all: an int), uniform in the segment's t, the first and last of every piece split toward the stop
+    into ``GRADED`` halving ones. ``base``: the first interval of every part; ``flags`` per part and
+    segment (bit 1: a piece starts there, 2: ends). Per interval (built on first use: the C passes
+    enumerate the intervals themselves) its part, segment ``seg``, local range [``t0``, ``t1``], the
+    segment's span (σ = knot + span·t) and width ``H`` in σ; ``stop`` per node (the ends of every
+    piece)."""
 
-    def __init__(self, parts: list[Curve], K: int, graded: int = GRADED):
-        self.K, self.G = K, graded
+    def __init__(self, parts: list[Curve], K, graded: int = GRADED):
+        self.G = graded
         self.parts = parts
-        # Edges of the graded intervals at a stop: 0 < 2^-G/K < … < 1/(2K) < 1/K.
-        self.edges = np.concatenate([[0.0], 2.0 ** -np.arange(graded, 0, -1) / K, [1.0 / K]])
+        if np.ndim(K) == 0:
+            K = [np.full(c.n_segments, int(K), dtype=np.int64) for c in parts]
+        self.K = [np.ascontiguousarray(k, dtype=np.int64) for k in K]
+        # Edges of the graded intervals at a stop, in units of the segment's first uniform interval
+        # 1/K: 0 < 2^-G < … < 1/2 < 1 (divided by K where used, the same division in C).
+        self.edges = np.concatenate([[0.0], 2.0 ** -np.arange(graded, 0, -1), [1.0]])
         self.flags, self.counts = [], []
-        for c in parts:
+        for c, k in zip(parts, self.K):
             m = c.n_segments
             brk = np.asarray(c.breaks, dtype=np.intp)
             flags = np.zeros(m, dtype=np.uint8)
@@ -81,30 +119,31 @@ class Grid:
             flags[brk - 1] |= 2
             self.flags.append(flags)
             ends = (flags & 1).astype(np.intp) + (flags >> 1).astype(np.intp)
-            self.counts.append(K + graded * ends)
+            self.counts.append(k + graded * ends)
         self.base = np.concatenate([[0], np.cumsum([int(n.sum()) for n in self.counts])]).astype(np.intp)
         self.n = int(self.base[-1])
 
     @functools.cached_property
     def _arrays(self):
-        K, G = self.K, self.G
+        G = self.G
         g0, g1 = self.edges[:-1], self.edges[1:]
         segs, t0s, t1s, stops = [], [], [], []
-        for c, flags, cnt in zip(self.parts, self.flags, self.counts):
+        for c, flags, cnt, Ks in zip(self.parts, self.flags, self.counts, self.K):
             m = c.n_segments
             # Intervals of a segment in order: G + 1 graded ones where a piece starts (replacing the first
             # uniform one), the uniform ones j/K … (j + 1)/K, G + 1 graded ones where a piece ends
             # (``segment_intervals`` in the C file).
             seg = np.repeat(np.arange(m), cnt)
+            K = Ks[seg].astype(float)
             r = np.arange(len(seg)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
             f, l = (flags[seg] & 1).astype(bool), (flags[seg] & 2).astype(bool)
             j = r - G * f                                     # index on the uniform grid (after the start)
             head = f & (r <= G)
             tail = l & (j >= K - 1)
-            e = np.clip(j - (K - 1), 0, G)
+            e = np.clip(j - (K - 1), 0, G).astype(np.intp)
             rr = np.minimum(r, G)
-            t0 = np.where(head, g0[rr], np.where(tail, 1.0 - g1[::-1][e], j / K))
-            t1 = np.where(head, g1[rr], np.where(tail, 1.0 - g0[::-1][e], (j + 1) / K))
+            t0 = np.where(head, g0[rr] / K, np.where(tail, 1.0 - g1[::-1][e] / K, j / K))
+            t1 = np.where(head, g1[rr] / K, np.where(tail, 1.0 - g0[::-1][e] / K, (j + 1) / K))
             stop = np.zeros(len(seg) + 1, dtype=np.uint8)
             stop[:-1] = head & (r == 0)
             stop[-1] = 1
@@ -265,12 +304,12 @@ def passes(g: Grid, feed, vmax, amax, use_kernel: bool | None = None):
         out, bounds = np.empty(hi - lo + 1), np.empty(hi - lo + 1)
         reach = np.empty(hi - lo, dtype=np.uint8)
         part_dt = dt[lo:hi]
-        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, g.K, g.G,
-                                 edges.ctypes.data, flags.ctypes.data, inv_a.ctypes.data,
+        rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, g.K[p].ctypes.data,
+                                 g.G, edges.ctypes.data, flags.ctypes.data, inv_a.ctypes.data,
                                  inv_v2.ctypes.data, inv_f2, out.ctypes.data, part_dt.ctypes.data,
                                  bounds.ctypes.data, reach.ctypes.data)
         if rc != 0:
-            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes and up to "
-                             f"{1024 - 2 * g.G - 2} intervals per segment")
+            raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes and 2 to "
+                             f"{MAX_PER_SEGMENT} intervals per segment")
         w[lo:hi + 1] = out
     return w, dt
