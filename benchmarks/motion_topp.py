@@ -49,7 +49,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from toolpath.curve import Curve  # noqa: E402
-from toolpath.motion.feed import PER_SEGMENT, feed_profile, kernel_available  # noqa: E402
+from toolpath.motion.feed import feed_profile, kernel_available  # noqa: E402
 
 VMAX = np.array([50.0, 40.0])
 AMAX = np.array([500.0, 400.0])
@@ -146,19 +146,23 @@ def check_toppra(trajs):
     return dense, fd
 
 
-def check_ours(profile):
-    t = np.interp(np.linspace(0, profile.n_intervals, 40 * profile.n_intervals + 1),
-                  np.arange(profile.n_intervals + 1), profile.times)
-    _, vel, acc = profile.evaluate(t)
+def check_ours(profile, chunk: int = 20_000):
+    """(dense, finite-difference) violations, in chunks of intervals (40 samples each) to bound memory."""
+    n, dense = profile.n_intervals, 0.0
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        t = np.interp(np.linspace(lo, hi, 40 * (hi - lo) + 1), np.arange(n + 1), profile.times)
+        _, vel, acc = profile.evaluate(t)
+        dense = max(dense, worst(vel, acc))
     pos, _, _ = profile.evaluate(np.arange(0, profile.duration, 1e-3))
-    return worst(vel, acc), fd_worst(pos, 1e-3)
+    return dense, fd_worst(pos, 1e-3)
 
 
 #: Our grids tried for the matched comparison, finest first.
 LADDER = (24, 16, 12, 8, 6, 4, 3, 2)
 
 
-def ours(pieces, per_segment: int, repeat: int):
+def ours(pieces, per_segment: int | None, repeat: int):
     """(profile, best CPU seconds of ``repeat`` runs)."""
     best, profile = np.inf, None
     for _ in range(repeat):
@@ -173,7 +177,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000")
     ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list)")
-    ap.add_argument("--per-segment", type=int, default=PER_SEGMENT, help="our intervals per segment")
+    ap.add_argument("--per-segment", type=int, default=None,
+                    help="our intervals per segment (default: the library's default grid, adaptive)")
+    ap.add_argument("--fine", type=int, default=192, help="our fine grid (intervals per segment), for ours/fine")
     ap.add_argument("--repeat", type=int, default=3, help="our timing: best of this many runs")
     args = ap.parse_args(argv)
     try:
@@ -181,13 +187,18 @@ def main(argv=None):
     except ImportError:
         sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
     grids = [int(g) for g in str(args.toppra_grid).split(",")]
-    print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {args.per_segment}/segment, "
-          f"and ours matched: the coarsest of {LADDER} whose duration is within 1 % of TOPP-RA's or shorter")
+    label = "auto" if args.per_segment is None else str(args.per_segment)
+    print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {label} (auto: the default "
+          f"grid), fine {args.fine}/segment, and ours matched: the coarsest of {LADDER} whose duration is "
+          f"within 1 % of TOPP-RA's or shorter")
     print(f"{'waypoints':>9} {'grid':>4} {'T toppra':>10} {'ours/seg':>8} {'T ours':>10} {'ratio':>7} "
-          f"{'s toppra':>9} {'s ours':>8} {'speedup':>8} {'viol toppra':>13} {'viol ours':>13}")
+          f"{'vs fine':>7} {'s toppra':>9} {'s ours':>8} {'speedup':>8} {'viol toppra':>13} {'viol ours':>13}")
     for n in map(int, args.sizes.split(",")):
         pieces = certified_pieces(walk(n, seed=n))
         default = ours(pieces, args.per_segment, args.repeat)
+        fine = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
+                            per_segment=args.fine).duration
+        checked = {}
         for grid in grids:
             duration, elapsed, trajs = run_toppra(pieces, grid)
             if duration is None:
@@ -196,25 +207,24 @@ def main(argv=None):
             theirs = check_toppra(trajs)
             matched = None
             for K in LADDER:
-                if K == args.per_segment:
-                    cand = default
-                else:
-                    cand = ours(pieces, K, args.repeat)
+                cand = ours(pieces, K, args.repeat)
                 if cand[0].duration <= 1.01 * duration:
-                    matched = (K, *cand)
+                    matched = (str(K), *cand)
                 else:
                     break
-            rows = [(args.per_segment, *default)]
-            if matched is not None and matched[0] != args.per_segment:
+            rows = [(label, *default)]
+            if matched is not None and matched[0] != label:
                 rows.append(matched)
             for K, profile, best in rows:
-                mine = check_ours(profile)
+                if K not in checked:
+                    checked[K] = check_ours(profile)
+                mine = checked[K]
                 print(f"{n:>9} {grid:>4} {duration:>10.4f} {K:>8} {profile.duration:>10.4f} "
-                      f"{profile.duration / duration:>7.4f} {elapsed:>9.3f} {best:>8.4f} {elapsed / best:>8.1f} "
-                      f"{theirs[0]:>6.4f}/{theirs[1]:.4f} {mine[0]:>6.4f}/{mine[1]:.4f}", flush=True)
-    print("ratio: our duration / TOPP-RA's; violation: largest |v|/vmax, |a|/amax, dense derivatives / "
-          "finite differences at 1 kHz (> 1: a limit is exceeded)")
-
+                      f"{profile.duration / duration:>7.4f} {profile.duration / fine:>7.4f} {elapsed:>9.3f} "
+                      f"{best:>8.4f} {elapsed / best:>8.1f} {theirs[0]:>6.4f}/{theirs[1]:.4f} "
+                      f"{mine[0]:>6.4f}/{mine[1]:.4f}", flush=True)
+    print("ratio: our duration / TOPP-RA's; vs fine: our duration / ours at the fine grid; violation: largest "
+          "|v|/vmax, |a|/amax, dense derivatives / finite differences at 1 kHz (> 1: a limit is exceeded)")
 
 if __name__ == "__main__":
     main()
