@@ -9,7 +9,9 @@ The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in
 corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still changes as the
-grid is refined), ours ``--per-segment`` intervals (default 24) and, "matched", the coarsest grid of
+grid is refined), ours the library's default grid ("auto": 16 to 96 intervals per segment from the
+segment's parameter speed, see toolpath.motion.feed_passes.adaptive_counts) or ``--per-segment`` K;
+"vs fine" is our duration over ours at ``--fine`` (192) per segment; "matched" the coarsest grid of
 :data:`LADDER` whose duration is within 1 % of TOPP-RA's or shorter (the issue's criterion: as short a
 motion, computed how much faster). Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s², no path feed limit
 beyond the axes'. Times are CPU seconds of this process (``time.process_time``, all its threads: on a
@@ -19,21 +21,23 @@ derivatives from its own output trajectory, ParametrizeSpline; ours from Profile
 same from finite differences of positions at 1 kHz.
 
 Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, so
-CPU times vary by up to 1.5x between runs; TOPP-RA 0.6.10, seidel solver):
+CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
 
-    TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio   CPU toppra  CPU ours  speed-up  violation toppra / ours
-         1         741.77       24      536.65   0.7235    0.525 s    0.083 s     6.3x     1.736 / 1.0000
-         1         741.77        2      683.94   0.9220    0.525 s    0.0105 s   49.9x     1.736 / 1.0000
-         4         586.76       24      536.65   0.9146    1.728 s    0.083 s    20.9x     2.335 / 1.0000
-         4         586.76        6      568.80   0.9694    1.728 s    0.0158 s  109.7x     2.335 / 1.0000
+    TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio  vs fine  CPU toppra  CPU ours  speed-up  violation
+         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0404 s    7.6x   1.736 / 1.0000
+         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0080 s   38.4x   1.736 / 1.0000
+         4         586.76      auto     535.98   0.9135  1.0089    1.535 s    0.0404 s   38.0x   2.335 / 1.0000
+         4         586.76        6      568.80   0.9694  1.0707    1.535 s    0.0119 s  128.7x   2.335 / 1.0000
+
+(violation: TOPP-RA's / ours.)
 
 At one point per segment TOPP-RA's motion is both longer and over the limits (1.74x): its grid misses
-what happens between waypoints. Our cost is in the C passes (48 of 49 ms at 24 intervals per segment:
-the Python around them is 1 ms), about 0.2 us per interval; at 24 per segment the speed-up is 6-8x at
-one TOPP-RA point per segment and 20-40x at four. Our duration at 24 per segment is 1.0 % above that
-at 192 (the grid's O(h) convergence where acceleration binds); TOPP-RA at 16-64 points per segment
-comes within 0.5 % of ours at 24 (ratio 0.993-1.005, 100 and 1000 waypoints in 2D, 300 in 3D), at
-about 45x to 350x our CPU time.
+what happens between waypoints. Our cost is in the C passes, about 0.13 us per interval (235 000 at
+10^4 waypoints by default; the Python around them is 1-4 ms). The default grid is 0.9 % above our
+fine grid (the discretization's convergence is first order where acceleration binds, between h and
+h^1.5 measured, mostly on accelerating arcs; 24 per segment everywhere: 240 000 intervals, 1.02 %).
+TOPP-RA at 16-64 points per segment comes within 0.8 % of our default (ratio 0.9925-1.0038 at 100
+and 1000 waypoints), at 90x to 670x our CPU time.
 """
 
 from __future__ import annotations

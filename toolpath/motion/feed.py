@@ -36,7 +36,7 @@ h and h^1.5, mostly on the accelerating arcs). The constant grows with how much 
 |C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives such segments more
 intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per segment, about 24 on
 average on certified walks); the duration came out 0.1–1.4 % above the limit of a fine grid (0.9 % on
-the benchmark's 10⁴-waypoint walk), and within 0.5 % of TOPP-RA's duration on the same curve at 16 to
+the benchmark's 10⁴-waypoint walk), and within 0.8 % of TOPP-RA's duration on the same curve at 16 to
 64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
 (w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
 halving toward the stop.
