@@ -50,10 +50,10 @@ import functools
 
 import numpy as np
 
-from toolpath.motion.feed_passes import (MAX_DIM, MAX_PER_SEGMENT, PER_SEGMENT, Grid, adaptive_counts,
-                                         kernel_available, limits, passes, path_parts)
+from toolpath.motion.feed_passes import (MAX_DIM, MAX_PER_SEGMENT, Grid, adaptive_counts, kernel_available,
+                                         limits, passes, path_parts)
 
-__all__ = ["PER_SEGMENT", "Profile", "feed_profile", "kernel_available"]
+__all__ = ["Profile", "feed_profile", "kernel_available"]
 
 
 # --- the profile ------------------------------------------------------------------------------------

@@ -16,14 +16,11 @@ import numpy as np
 from toolpath import compiled
 from toolpath.curve import Curve, join_pieces
 
-__all__ = ["ABI", "ADAPTIVE_BASE", "ADAPTIVE_MAX", "ADAPTIVE_MIN", "GRADED", "MAX_DIM", "MAX_PER_SEGMENT",
-           "PER_SEGMENT", "Grid", "adaptive_counts", "kernel_available", "limits", "passes", "path_parts"]
+__all__ = ["ABI", "ADAPTIVE_BASE", "ADAPTIVE_MAX", "ADAPTIVE_MIN", "GRADED", "MAX_DIM", "MAX_PER_SEGMENT", "Grid",
+           "adaptive_counts", "kernel_available", "limits", "passes", "path_parts"]
 
 ABI = 6                                  # tp_feed_abi() of toolpath/_feedkernel.c
 MAX_DIM = 3
-#: Grid intervals per Catmull-Rom segment (uniform in the segment's parameter) where one number is asked
-#: for; the default grid is adaptive (:func:`adaptive_counts`).
-PER_SEGMENT = 24
 #: The most intervals of one segment (the C passes' buffer: K + 2 GRADED + 2 <= 1024).
 MAX_PER_SEGMENT = 1000
 
