@@ -9,7 +9,9 @@ The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in
 corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still changes as the
-grid is refined), ours ``--per-segment`` intervals (default 24) and, "matched", the coarsest grid of
+grid is refined), ours the library's default grid ("auto": 16 to 96 intervals per segment from the
+segment's parameter speed, see toolpath.motion.feed_passes.adaptive_counts) or ``--per-segment`` K;
+"vs fine" is our duration over ours at ``--fine`` (192) per segment; "matched" the coarsest grid of
 :data:`LADDER` whose duration is within 1 % of TOPP-RA's or shorter (the issue's criterion: as short a
 motion, computed how much faster). Limits: vmax (50, 40) mm/s, amax (500, 400) mm/s², no path feed limit
 beyond the axes'. Times are CPU seconds of this process (``time.process_time``, all its threads: on a
@@ -19,21 +21,23 @@ derivatives from its own output trajectory, ParametrizeSpline; ours from Profile
 same from finite differences of positions at 1 kHz.
 
 Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, so
-CPU times vary by up to 1.5x between runs; TOPP-RA 0.6.10, seidel solver):
+CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
 
-    TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio   CPU toppra  CPU ours  speed-up  violation toppra / ours
-         1         741.77       24      536.65   0.7235    0.525 s    0.083 s     6.3x     1.736 / 1.0000
-         1         741.77        2      683.94   0.9220    0.525 s    0.0105 s   49.9x     1.736 / 1.0000
-         4         586.76       24      536.65   0.9146    1.728 s    0.083 s    20.9x     2.335 / 1.0000
-         4         586.76        6      568.80   0.9694    1.728 s    0.0158 s  109.7x     2.335 / 1.0000
+    TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio  vs fine  CPU toppra  CPU ours  speed-up  violation
+         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0404 s    7.6x   1.736 / 1.0000
+         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0080 s   38.4x   1.736 / 1.0000
+         4         586.76      auto     535.98   0.9135  1.0089    1.535 s    0.0404 s   38.0x   2.335 / 1.0000
+         4         586.76        6      568.80   0.9694  1.0707    1.535 s    0.0119 s  128.7x   2.335 / 1.0000
+
+(violation: TOPP-RA's / ours.)
 
 At one point per segment TOPP-RA's motion is both longer and over the limits (1.74x): its grid misses
-what happens between waypoints. Our cost is in the C passes (48 of 49 ms at 24 intervals per segment:
-the Python around them is 1 ms), about 0.2 us per interval; at 24 per segment the speed-up is 6-8x at
-one TOPP-RA point per segment and 20-40x at four. Our duration at 24 per segment is 1.0 % above that
-at 192 (the grid's O(h) convergence where acceleration binds); TOPP-RA at 16-64 points per segment
-comes within 0.5 % of ours at 24 (ratio 0.993-1.005, 100 and 1000 waypoints in 2D, 300 in 3D), at
-about 45x to 350x our CPU time.
+what happens between waypoints. Our cost is in the C passes, about 0.13 us per interval (235 000 at
+10^4 waypoints by default; the Python around them is 1-4 ms). The default grid is 0.9 % above our
+fine grid (the discretization's convergence is first order where acceleration binds, between h and
+h^1.5 measured, mostly on accelerating arcs; 24 per segment everywhere: 240 000 intervals, 1.02 %).
+TOPP-RA at 16-64 points per segment comes within 0.8 % of our default (ratio 0.9925-1.0038 at 100
+and 1000 waypoints), at 90x to 670x our CPU time.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from toolpath.curve import Curve  # noqa: E402
-from toolpath.motion.feed import PER_SEGMENT, feed_profile, kernel_available  # noqa: E402
+from toolpath.motion.feed import feed_profile, kernel_available  # noqa: E402
 
 VMAX = np.array([50.0, 40.0])
 AMAX = np.array([500.0, 400.0])
@@ -146,19 +150,23 @@ def check_toppra(trajs):
     return dense, fd
 
 
-def check_ours(profile):
-    t = np.interp(np.linspace(0, profile.n_intervals, 40 * profile.n_intervals + 1),
-                  np.arange(profile.n_intervals + 1), profile.times)
-    _, vel, acc = profile.evaluate(t)
+def check_ours(profile, chunk: int = 20_000):
+    """(dense, finite-difference) violations, in chunks of intervals (40 samples each) to bound memory."""
+    n, dense = profile.n_intervals, 0.0
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        t = np.interp(np.linspace(lo, hi, 40 * (hi - lo) + 1), np.arange(n + 1), profile.times)
+        _, vel, acc = profile.evaluate(t)
+        dense = max(dense, worst(vel, acc))
     pos, _, _ = profile.evaluate(np.arange(0, profile.duration, 1e-3))
-    return worst(vel, acc), fd_worst(pos, 1e-3)
+    return dense, fd_worst(pos, 1e-3)
 
 
 #: Our grids tried for the matched comparison, finest first.
 LADDER = (24, 16, 12, 8, 6, 4, 3, 2)
 
 
-def ours(pieces, per_segment: int, repeat: int):
+def ours(pieces, per_segment: int | None, repeat: int):
     """(profile, best CPU seconds of ``repeat`` runs)."""
     best, profile = np.inf, None
     for _ in range(repeat):
@@ -173,7 +181,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000")
     ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list)")
-    ap.add_argument("--per-segment", type=int, default=PER_SEGMENT, help="our intervals per segment")
+    ap.add_argument("--per-segment", type=int, default=None,
+                    help="our intervals per segment (default: the library's default grid, adaptive)")
+    ap.add_argument("--fine", type=int, default=192, help="our fine grid (intervals per segment), for ours/fine")
     ap.add_argument("--repeat", type=int, default=3, help="our timing: best of this many runs")
     args = ap.parse_args(argv)
     try:
@@ -181,13 +191,18 @@ def main(argv=None):
     except ImportError:
         sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
     grids = [int(g) for g in str(args.toppra_grid).split(",")]
-    print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {args.per_segment}/segment, "
-          f"and ours matched: the coarsest of {LADDER} whose duration is within 1 % of TOPP-RA's or shorter")
+    label = "auto" if args.per_segment is None else str(args.per_segment)
+    print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {label} (auto: the default "
+          f"grid), fine {args.fine}/segment, and ours matched: the coarsest of {LADDER} whose duration is "
+          f"within 1 % of TOPP-RA's or shorter")
     print(f"{'waypoints':>9} {'grid':>4} {'T toppra':>10} {'ours/seg':>8} {'T ours':>10} {'ratio':>7} "
-          f"{'s toppra':>9} {'s ours':>8} {'speedup':>8} {'viol toppra':>13} {'viol ours':>13}")
+          f"{'vs fine':>7} {'s toppra':>9} {'s ours':>8} {'speedup':>8} {'viol toppra':>13} {'viol ours':>13}")
     for n in map(int, args.sizes.split(",")):
         pieces = certified_pieces(walk(n, seed=n))
         default = ours(pieces, args.per_segment, args.repeat)
+        fine = feed_profile(pieces, feed=float(np.linalg.norm(VMAX)), vmax=VMAX, amax=AMAX,
+                            per_segment=args.fine).duration
+        checked = {}
         for grid in grids:
             duration, elapsed, trajs = run_toppra(pieces, grid)
             if duration is None:
@@ -196,25 +211,24 @@ def main(argv=None):
             theirs = check_toppra(trajs)
             matched = None
             for K in LADDER:
-                if K == args.per_segment:
-                    cand = default
-                else:
-                    cand = ours(pieces, K, args.repeat)
+                cand = ours(pieces, K, args.repeat)
                 if cand[0].duration <= 1.01 * duration:
-                    matched = (K, *cand)
+                    matched = (str(K), *cand)
                 else:
                     break
-            rows = [(args.per_segment, *default)]
-            if matched is not None and matched[0] != args.per_segment:
+            rows = [(label, *default)]
+            if matched is not None and matched[0] != label:
                 rows.append(matched)
             for K, profile, best in rows:
-                mine = check_ours(profile)
+                if K not in checked:
+                    checked[K] = check_ours(profile)
+                mine = checked[K]
                 print(f"{n:>9} {grid:>4} {duration:>10.4f} {K:>8} {profile.duration:>10.4f} "
-                      f"{profile.duration / duration:>7.4f} {elapsed:>9.3f} {best:>8.4f} {elapsed / best:>8.1f} "
-                      f"{theirs[0]:>6.4f}/{theirs[1]:.4f} {mine[0]:>6.4f}/{mine[1]:.4f}", flush=True)
-    print("ratio: our duration / TOPP-RA's; violation: largest |v|/vmax, |a|/amax, dense derivatives / "
-          "finite differences at 1 kHz (> 1: a limit is exceeded)")
-
+                      f"{profile.duration / duration:>7.4f} {profile.duration / fine:>7.4f} {elapsed:>9.3f} "
+                      f"{best:>8.4f} {elapsed / best:>8.1f} {theirs[0]:>6.4f}/{theirs[1]:.4f} "
+                      f"{mine[0]:>6.4f}/{mine[1]:.4f}", flush=True)
+    print("ratio: our duration / TOPP-RA's; vs fine: our duration / ours at the fine grid; violation: largest "
+          "|v|/vmax, |a|/amax, dense derivatives / finite differences at 1 kHz (> 1: a limit is exceeded)")
 
 if __name__ == "__main__":
     main()
