@@ -131,9 +131,11 @@ def test_not_faster_than_a_classic_fine_integration_3d():
        feed=st.floats(0.5, 200.0), vscale=st.floats(0.3, 50.0), ascale=st.floats(0.5, 500.0),
        split=st.booleans())
 def test_random_paths_default_grid_against_fine_and_limits(n, dim, seed, feed, vscale, ascale, split):
-    """Random certified paths and limits: every limit at 10⁵ evenly spread times, and the duration within
-    2 % of the fine grid's (measured on such paths: 0.03–1.2 %; the 1 % of the walks above is not a bound
-    for short paths, whose few segments all end at a stop)."""
+    """Random certified paths and limits: every limit at 10⁵ evenly spread times, never faster than the
+    fine grid allows, and at most 15 % slower. Measured over 200 draws of this distribution (lead, stop 26):
+    default/fine median 1.0014, 90th percentile 1.010, worst 1.111 (the old uniform 24 intervals: 1.0013,
+    1.011, 1.146): on short paths at low acceleration the piecewise-constant σ̈ converges slowly, so 1 % is
+    not a bound there (issue 22 note)."""
     pts = wiggle(n, dim, seed=seed) * (1 + seed % 7)
     rng = np.random.default_rng(seed)
     vmax = vscale * rng.uniform(0.5, 2.0, dim)
@@ -148,5 +150,5 @@ def test_random_paths_default_grid_against_fine_and_limits(n, dim, seed, feed, v
     rounding = 64 * np.finfo(float).eps * (1 + np.abs(pts).max()) / (h * h * amax.min())  # of x'' by differences
     assert vfd <= 1 + 1e-6 and afd <= 1 + 1e-4 + rounding
     fine = feed_profile(pieces, feed=feed, vmax=vmax, amax=amax, per_segment=FINE).duration
-    assert 0.999 * fine <= p.duration <= 1.02 * fine
+    assert 0.999 * fine <= p.duration <= 1.15 * fine
     assert p.duration >= p.length / min(feed, float(np.linalg.norm(vmax))) * (1 - 1e-12)
