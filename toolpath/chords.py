@@ -9,10 +9,11 @@ import numpy as np
 from toolpath.arcseries import _EPS
 from toolpath.curve import Curve
 from toolpath.path import Path
-from toolpath.placement import _TOLERANCE_BYTES, _endpoint, part_bounds, split_failing, windowed_polyline
+from toolpath.placement import (_TOLERANCE_BYTES, _endpoint, part_bounds, polyline_runs, split_failing,
+                                windowed_polyline)
 from toolpath.sizes import _check_size
 
-__all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline"]
+__all__ = ["rounding_floor", "sample_tolerance", "tolerance_polyline", "tolerance_runs"]
 
 
 def _sqrt_curvature_density(curve: Curve, u: np.ndarray) -> np.ndarray:
@@ -112,13 +113,7 @@ def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, s
     does. The result is returned only after the check passed for every chord: the guarantee does not
     rest on the asymptotic estimate.
     """
-    if not (tol > 0 and np.isfinite(tol)):
-        raise ValueError(f"tolerance must be a positive finite number, got {tol}")
-    floor = rounding_floor(curve.points)
-    if tol < floor:
-        raise ValueError(f"tolerance {tol:g} is below the rounding of coordinates of magnitude "
-                         f"{np.abs(curve.points).max():.3g} (about {floor:.3g}); the chords could not be "
-                         f"certified that close")
+    _check_tolerance(curve, tol)
     m = curve.n_segments
     if m > _BIG_PATH:
         # Long paths: window by window, blocks of chords re-placed locally (toolpath.placement); a
@@ -182,6 +177,28 @@ def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, s
     P, u = split_failing(curve, u, P, bad, tol, max_splits, curve,
                          lambda u0, u1, P0, P1: _chord_bounds(curve, u0, u1, P0, P1))
     return P, u, optimum
+
+
+def _check_tolerance(curve, tol: float) -> None:
+    if not (tol > 0 and np.isfinite(tol)):
+        raise ValueError(f"tolerance must be a positive finite number, got {tol}")
+    floor = rounding_floor(curve.points)
+    if tol < floor:
+        raise ValueError(f"tolerance {tol:g} is below the rounding of coordinates of magnitude "
+                         f"{np.abs(curve.points).max():.3g} (about {floor:.3g}); the chords could not be "
+                         f"certified that close")
+
+
+def tolerance_runs(curve: Curve | Path, tol: float):
+    """The vertices and parameters of :func:`tolerance_polyline` (default options) as runs ``(X, u)``
+    one after another: on a long path they are placed a run at a time
+    (:func:`toolpath.placement.polyline_runs`), never all held at once. Every check is made (and the
+    size refused) before this returns."""
+    if curve.n_segments > _BIG_PATH:
+        _check_tolerance(curve, tol)
+        return polyline_runs(curve, tol, 1.0, 16)[1]
+    X, u, _ = tolerance_polyline(curve, tol)
+    return iter([(X, u)])
 
 
 def rounding_floor(points: np.ndarray) -> float:

@@ -30,11 +30,12 @@ from toolpath.arcseries import horner
 from toolpath.curve import Curve
 from toolpath.sizes import _check_size, sample_limit
 
-__all__ = ["part_bounds", "split_failing", "windowed_polyline"]
+__all__ = ["part_bounds", "polyline_runs", "split_failing", "windowed_polyline"]
 
 _RUN = 1 << 14              # segments a run of a Curve (a Path is read by its windows)
 _PARTS = 1 << 14            # chord parts per block of the bound
 _TOLERANCE_BYTES = 256      # bytes per vertex while a tolerance polyline is placed and checked
+_CHUNK = 1 << 18            # vertices of the first placement re-placed and checked at a time
 
 
 def _endpoint(curve) -> np.ndarray:
@@ -206,7 +207,21 @@ def _points_at(curve, u: np.ndarray) -> np.ndarray:
 def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int = 16, block: int = 64,
                       rounds: int = 6, max_splits: int = 60):
     """A polyline whose distance from ``curve`` (a Curve or a Path) never exceeds ``tol``: (vertices,
-    their global parameters u, optimum ∫√(κ/(8·tol)) ds), placed as the module docstring says."""
+    their global parameters u, optimum ∫√(κ/(8·tol)) ds), placed as the module docstring says (the runs
+    of :func:`polyline_runs`, joined)."""
+    optimum, runs = polyline_runs(curve, tol, safety, per_segment, block, rounds, max_splits)
+    parts = list(runs)
+    return (np.concatenate([X for X, _ in parts]), np.concatenate([u for _, u in parts]), optimum)
+
+
+def polyline_runs(curve, tol: float, safety: float = 1.0, per_segment: int = 16, block: int = 64,
+                  rounds: int = 6, max_splits: int = 60):
+    """(optimum, an iterator of (vertices, u) runs) of :func:`windowed_polyline`: steps 2–5 are made
+    ``_CHUNK`` vertices of the first placement at a time (whole blocks, each run ending at a block's
+    first vertex, which the next run begins with), so the vertices are never all held at once (at 10⁷,
+    some 250 bytes a vertex while they are placed). Every step works on one vertex, chord or block, so
+    the runs are the placement of all vertices at once; only the split step's cap on new vertices is
+    counted per run. Φ and the size check are made before this returns."""
     m, K = curve.n_segments, per_segment
     off = curve.piece_offsets
     h = np.sqrt(8.0) * np.sqrt(tol)                              # (8·tol overflows at 1e308)
@@ -222,35 +237,58 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
     share = phi[off[1:]] - phi[off[:-1]]
     spacing = safety * h
     n = np.maximum(1, np.ceil(share / spacing)).astype(np.intp)
-    piece = np.repeat(np.arange(len(n)), n)
-    j = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    first_v = np.cumsum(n) - n                                   # every piece's first vertex
+    N = int(n.sum())
+    # Runs end at block anchors (a piece's vertex j with j % block == 0), or at the last vertex N.
+    per = -(-n // block)
+    anchors = np.append(np.repeat(first_v, per)
+                        + block * (np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)), N)
+    ends = np.unique(np.append(anchors[np.searchsorted(anchors, np.arange(_CHUNK, N, _CHUNK))], N))
+    del anchors
+
+    def run(g0: int, g1: int):
+        return _place_run(curve, tol, phi, share, n, first_v, g0, g1, K, block, rounds, max_splits)
+
+    def gen():
+        g0 = 0
+        for g1 in ends.tolist():
+            X, u = run(g0, g1)
+            yield (X, u) if g1 == N else (X[:-1], u[:-1])
+            g0 = g1
+
+    return optimum, gen()
+
+
+def _place_run(curve, tol, phi, share, n, first_v, g0: int, g1: int, K: int, block: int, rounds: int,
+               max_splits: int):
+    """Steps 2–5 for the vertices ``g0 .. g1`` of the first placement (both ends included; ``g1`` is a
+    block anchor or the last vertex): (vertices, u) from ``g0`` to ``g1``."""
+    m = curve.n_segments
+    off = curve.piece_offsets
+    N = int(n.sum())
+    inner = np.arange(g0, min(g1 + 1, N))
+    piece = np.searchsorted(first_v, inner, side="right") - 1
+    j = inner - first_v[piece]
     tau = phi[off[:-1]][piece] + (j / n[piece]) * share[piece]
     seg = np.clip(np.searchsorted(phi, tau, side="right") - 1, off[:-1][piece], off[1:][piece] - 1)
     corner = j == 0
-    N = len(tau)
-    u, X = np.empty(N + 1), np.empty((N + 1, curve.dim))
-    u[N], X[N] = m, _endpoint(curve)
-    ratio = np.zeros(N)
-    # 3. Placed and checked run by run: a run's vertices, then the chords complete so far (the one still
-    # open waits for the next run; the window it began in is still kept by the Path).
-    placed = done = 0
-    for _, e in _runs(curve):
-        hi = int(np.searchsorted(seg, e))
-        if hi > placed:
-            sl = slice(placed, hi)
-            u[sl], X[sl] = _locate(curve, phi, tau[sl], seg[sl], K)
-            at = placed + np.flatnonzero(corner[sl])
-            u[at] = off[:-1][piece[at]]
-            X[at] = curve.points[off[:-1][piece[at]]]
-            placed = hi
-        last = N if placed == N else placed - 1             # the last vertex known
-        if last > done:
-            ratio[done:last] = _bounds(curve, u[done:last], u[done + 1:last + 1], X[done:last],
-                                       X[done + 1:last + 1], tol) / tol
-            done = last
-    tau = np.append(tau, phi[-1])
-    anchor = np.append(j % block == 0, True)
-    piece = np.append(piece, len(n) - 1)
+    L = len(inner)
+    u, X = np.empty(L + (g1 == N)), np.empty((L + (g1 == N), curve.dim))
+    if g1 == N:
+        u[L], X[L] = m, _endpoint(curve)
+    # 3. Placed and checked a block of vertices at a time (_locate), then every chord of the run.
+    u[:L], X[:L] = _locate(curve, phi, tau, seg, K)
+    at = np.flatnonzero(corner)
+    u[at] = off[:-1][piece[at]]
+    X[at] = curve.points[off[:-1][piece[at]]]
+    ratio = _bounds(curve, u[:-1], u[1:], X[:-1], X[1:], tol) / tol
+    if g1 == N:
+        tau = np.append(tau, phi[-1])
+        anchor = np.append(j % block == 0, True)
+        piece = np.append(piece, len(n) - 1)
+    else:
+        anchor = j % block == 0
+        anchor[-1] = True
     # Equal parameters (rounding): one vertex, the last (a corner or the end is exact), an anchor if
     # either was; the chord that now ends there is checked again.
     keep = np.concatenate([np.diff(u) > 0, [True]])
@@ -319,7 +357,7 @@ def windowed_polyline(curve, tol: float, safety: float = 1.0, per_segment: int =
     bad = np.flatnonzero(ratio > 1)
     X, u = split_failing(curve, u, X, bad, tol, max_splits, lambda m: _points_at(curve, m),
                          lambda u0, u1, P0, P1: _bounds(curve, u0, u1, P0, P1, tol))
-    return X, u, optimum
+    return X, u
 
 
 def split_failing(curve, u: np.ndarray, X: np.ndarray, bad: np.ndarray, tol: float, max_splits: int, points,

@@ -22,10 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from toolpath.gcode.arcfit import fit
-from toolpath.gcode.motion import Motion, as3d
+from toolpath.gcode.motion import Fragment, Motion, as3d, join_fragments
 from toolpath.gcode.numfmt import quantize
 
-__all__ = ["plan_arcs_path", "window_samples"]
+__all__ = ["arc_windows", "plan_arcs_path", "window_samples"]
 
 
 def window_samples(path, k: int, eps: float, z: float = 0.0):
@@ -77,14 +77,15 @@ def _extents(path, eps, z):
     return (hi - lo).max(axis=1)
 
 
-def plan_arcs_path(path, tol: float, z: float = 0.0, rmin: float = 0.0, decimals: int = 4,
-                   radius_tol: float = 0.0005) -> list[Motion]:
-    """:func:`~toolpath.gcode.arcfit.plan_arcs_pieces` of the path's pieces, window by window."""
+def arc_windows(path, tol: float, z: float = 0.0, rmin: float = 0.0, decimals: int = 4,
+                radius_tol: float = 0.0005):
+    """The moves of :func:`~toolpath.gcode.arcfit.plan_arcs_pieces` of the path's pieces, window by window:
+    for every window, the :class:`~toolpath.gcode.motion.Fragment` of each piece the fit settled there
+    (a piece that goes on past the buffer keeps its unsettled tail for the next window)."""
     eps = tol / 16.0
     extent = _extents(path, eps, z)
     rmax = 1000.0 * np.where(extent > 0, extent, 1.0)
-    kinds, ends, centres = ([[] for _ in range(path.n_pieces)] for _ in range(3))
-    starts_at = [None] * path.n_pieces
+    started = np.zeros(path.n_pieces, bool)
     bD, bpid, bend = np.empty((0, 3)), np.empty(0, np.intp), np.empty(0, bool)
     for k in range(path.n_windows):
         D, pid, is_end = window_samples(path, k, eps, z)
@@ -93,25 +94,31 @@ def plan_arcs_path(path, tol: float, z: float = 0.0, rmin: float = 0.0, decimals
         first = np.r_[0, cut]
         starts = np.r_[first, len(bD)].astype(np.int64)
         pieces = bpid[first]
-        for p, a in zip(pieces, first):
-            if starts_at[p] is None:
-                starts_at[p] = bD[a].copy()
         kind, end, centre, moves = fit(bD, quantize(bD, decimals) * 10.0 ** -decimals, starts,
                                        rmax[pieces], tol - eps, rmin, decimals, radius_tol)
         mcut = np.r_[0, np.cumsum(moves)]
         keep_from = len(bD)                                   # the buffer kept for the next window
+        out = []
         for q, p in enumerate(pieces):
             kq, eq, cq = kind[mcut[q]:mcut[q + 1]], end[mcut[q]:mcut[q + 1]], centre[mcut[q]:mcut[q + 1]]
-            if not bend[starts[q + 1] - 1]:                  # the piece goes on past the buffer
+            ends_here = bool(bend[starts[q + 1] - 1])
+            if not ends_here:                                 # the piece goes on past the buffer
                 L = len(bD) - 1
                 i = np.r_[starts[q], eq[:-1]]
                 ok = np.maximum(i + 3, 2 * eq - i - 1) <= L
                 n_ok = len(ok) if ok.all() else int(np.argmin(ok))
                 kq, eq, cq = kq[:n_ok], eq[:n_ok], cq[:n_ok]
                 keep_from = int(eq[-1]) if n_ok else int(starts[q])
-            kinds[p].append(kq)
-            ends[p].append(bD[eq])
-            centres[p].append(cq)
+            # The buffer's first sample of a piece is its start, or the end of its last move settled.
+            if len(kq) or not started[p] or ends_here:
+                out.append(Fragment(Motion(bD[starts[q]].copy(), kq, bD[eq], center=cq.reshape(-1, 2)),
+                                    not started[p], ends_here))
+                started[p] = True
         bD, bpid, bend = bD[keep_from:], bpid[keep_from:], bend[keep_from:]
-    return [Motion(starts_at[p], np.concatenate(kinds[p]), np.concatenate(ends[p]).reshape(-1, 3),
-                   center=np.concatenate(centres[p]).reshape(-1, 2)) for p in range(path.n_pieces)]
+        yield out
+
+
+def plan_arcs_path(path, tol: float, z: float = 0.0, rmin: float = 0.0, decimals: int = 4,
+                   radius_tol: float = 0.0005) -> list[Motion]:
+    """:func:`~toolpath.gcode.arcfit.plan_arcs_pieces` of the path's pieces, window by window."""
+    return join_fragments(f for window in arc_windows(path, tol, z, rmin, decimals, radius_tol) for f in window)

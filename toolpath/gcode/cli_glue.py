@@ -145,12 +145,13 @@ def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=
     """Plan, check everything, then write the program atomically, a chunk of moves at a time.
 
     ``path`` is the certified :class:`toolpath.path.Path`: the program is planned from it window by
-    window (:func:`toolpath.gcode.plan_path`), never its whole curve at once. With a ``machine``
+    window (:func:`toolpath.gcode.pathplan.plan_windows`), never its whole curve at once. With a ``machine``
     (:class:`toolpath.motion.Machine`) the fastest program it runs within the tolerance is written
     (:mod:`toolpath.motion.choose`, which renders whole candidate programs from the pieces as Curves)
     and its ``motion`` report returned."""
-    from toolpath.gcode import plan_path, render_curves, write_program
-    from toolpath.gcode.pathplan import scale_path
+    from toolpath.gcode import render_curves, write_program
+    from toolpath.gcode.pathplan import plan_windows, scale_path
+    from toolpath.gcode.writer import table_of_windows
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
     header = {"input": wp.source, "waypoints": len(wp), "pieces": path.n_pieces, "closed": prep.closed,
@@ -158,9 +159,11 @@ def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=
     s = settings_from(opts, tolerance, decimals, wp.units, header)
     factor = _unit_factor(wp.units, s.units)
     if machine is None:
-        pieces = plan_path(scale_path(path, factor), s)
+        # Planned and printed window by window: only the printed counts of the moves are held whole
+        # (every check is made on them before the first line is written).
+        table = table_of_windows(plan_windows(scale_path(path, factor), s), s)
         with atomic_output(output) as stream:
-            write_program(stream, pieces, s)
+            write_program(stream, table, s)
         return None
     from toolpath.motion.choose import fastest
     scaled = scale_curves(path.curve().pieces(), factor)

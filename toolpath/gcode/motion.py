@@ -8,14 +8,15 @@ exact-stop corners; the writer puts them one after the other.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from toolpath.curve import Curve
 from toolpath.errors import UsageError
 
-__all__ = ["as3d", "dense_points", "Motion", "plan_lines", "plan_lines_pieces", "plan_splines", "plan_timed",
-           "printed_centres"]
+__all__ = ["as3d", "dense_points", "Fragment", "Motion", "join_fragments", "plan_lines",
+           "plan_lines_pieces", "plan_splines", "plan_timed", "printed_centres"]
 
 LINE, CW, CCW, SPLINE, DWELL = 1, 2, 3, 5, 6   # DWELL: a timed hold (G4 P seconds)
 
@@ -36,6 +37,34 @@ class Motion:
     @property
     def points(self) -> np.ndarray:
         return np.vstack([self.start[None], self.end])
+
+
+class Fragment(NamedTuple):
+    """A run of one piece's moves, as a plan made window by window hands them on (issue 19): ``first``
+    when it begins the piece (``motion.start`` is then the piece's start), ``last`` when it ends it (it
+    then holds the piece's last move, if the piece has any)."""
+
+    motion: Motion
+    first: bool
+    last: bool
+
+
+def join_fragments(fragments) -> list[Motion]:
+    """The pieces' whole Motions from their fragments, in order."""
+    runs: list[list[Motion]] = []
+    for f in fragments:
+        if f.first:
+            runs.append([])
+        runs[-1].append(f.motion)
+
+    def cat(ms, name, width):
+        if all(getattr(m, name) is None for m in ms):
+            return None
+        return np.concatenate([getattr(m, name) for m in ms]).reshape(-1, width)
+
+    return [Motion(ms[0].start, np.concatenate([m.kind for m in ms]),
+                   np.concatenate([m.end for m in ms]).reshape(-1, 3),
+                   center=cat(ms, "center", 2), ctrl=cat(ms, "ctrl", 4)) for ms in runs]
 
 
 def as3d(points: np.ndarray, z: float = 0.0) -> np.ndarray:

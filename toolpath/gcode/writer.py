@@ -20,13 +20,13 @@ import numpy as np
 from toolpath.errors import UsageError
 from toolpath.gcode.dialects import Dialect, get_dialect
 from toolpath.gcode.envelope import check_envelope
-from toolpath.gcode.motion import Motion
-from toolpath.gcode.movetext import Body, exact_text, move_table
-from toolpath.gcode.numfmt import format_counts, format_values
+from toolpath.gcode.motion import CCW, CW, LINE, SPLINE, Motion
+from toolpath.gcode.movetext import Body, MoveTable, exact_text, move_table
+from toolpath.gcode.numfmt import format_counts, format_values, quantize
 from toolpath.gcode.settings import MOTION_NAMES, GcodeSettings, check_motion_supported
 
 __all__ = ["CHUNK_MOVES", "GcodeSettings", "check_safe_z_reach", "fit_line_limit", "header_lines", "render",
-           "write_program"]
+           "table_of_windows", "write_program"]
 
 #: Moves per chunk of text in :func:`write_program` (a few MB of text at a time).
 CHUNK_MOVES = 50_000
@@ -115,12 +115,93 @@ def check_safe_z_reach(z_reached: float, settings: GcodeSettings) -> None:
                          f"{z_reached:g}); the rapid moves would cut")
 
 
-def _program(pieces: list[Motion], settings: GcodeSettings):
-    """(settings, dialect, head lines, Body, tail lines), every check done (nothing is written yet)."""
+def table_of_windows(windows, settings: GcodeSettings, batch: int = CHUNK_MOVES) -> MoveTable:
+    """The printed moves (:func:`~toolpath.gcode.movetext.move_table`) of a plan made window by window
+    (an iterable of lists of :class:`~toolpath.gcode.motion.Fragment`), formed ``batch`` moves at a time:
+    the same table as ``move_table`` of the whole plan, without the whole plan or its floating-point
+    temporaries (at 10⁷ moves: 26 bytes a G1 move are kept, 42 an arc).
+
+    Every move's printed counts depend only on its own numbers, and whether it prints as no move (and
+    is dropped) on the move before it: a batch is ``move_table`` of one Motion that starts at the end
+    of the batch before. What ``move_table`` decides from the pieces as a whole is decided here: a
+    joining line before a piece that does not start where the one before ended, the exact stop after
+    each piece's last move (not after the path's), kept or dropped with its move."""
+    s = settings.resolved()
+    d = s.decimals
+    parts = []                       # per batch: (kind, q rows after the first, ij, pq, stop)
+    pending: list = []               # (Motion, stop) of the batch being gathered
+    start = prev_end = None          # the batch's start; the end of the last move (exact)
+    last_kept = False                # whether the path's last move so far prints (is not dropped)
+
+    def flush():
+        nonlocal start, last_kept
+        ms = [m for m, _ in pending]
+        arcs, splines = (any(getattr(m, a) is not None for m in ms) for a in ("center", "ctrl"))
+        end = np.concatenate([m.end for m in ms])
+        motion = Motion(start, np.concatenate([m.kind for m in ms]), end,
+                        center=np.concatenate([_or_nan(m.center, len(m), 2) for m in ms]) if arcs else None,
+                        ctrl=np.concatenate([_or_nan(m.ctrl, len(m), 4) for m in ms]) if splines else None)
+        t = move_table([motion], s)
+        q = quantize(np.vstack([start[None], end]), d)          # as move_table does: which moves drop
+        keep = (q[1:] != q[:-1]).any(axis=1)
+        if not parts:
+            parts.append((None, t.q[:1], None, None, None))
+        parts.append((t.kind, t.q[1:], t.ij, t.pq, np.concatenate([st for _, st in pending])[keep]))
+        pending.clear()
+        start, last_kept = end[-1], bool(keep[-1])
+
+    size = 0
+    for window in windows:
+        for f in window:
+            m, k = f.motion, len(f.motion)
+            if start is None:
+                start = prev_end = m.start
+            if f.first and not np.array_equal(m.start, prev_end):
+                # A piece that does not start where the path is: a joining line (move_table's).
+                pending.append((Motion(m.start, np.array([LINE], np.int8), m.start[None]), np.zeros(1, bool)))
+                size += 1
+            if k:
+                stop = np.zeros(k, bool)
+                stop[-1] = f.last
+                pending.append((m, stop))
+                size += k
+                prev_end = m.end[-1]
+            elif f.first:
+                prev_end = m.start
+            if size >= batch:
+                flush()
+                size = 0
+    if pending:
+        flush()
+    if start is None:
+        raise ValueError("a program needs at least one piece")
+    if not parts:
+        parts.append((None, quantize(start[None], d), None, None, None))
+    kind = np.concatenate([p[0] for p in parts[1:]] or [np.zeros(0, np.int8)])
+    q = np.concatenate([p[1] for p in parts])
+    stop = np.concatenate([p[4] for p in parts[1:]] or [np.zeros(0, bool)])
+    if last_kept:
+        stop[-1] = False                 # the path's own end is followed by a retract, not a dwell
+    del parts[0]
+    k = len(kind)
+    none = np.broadcast_to(np.zeros(2, np.int64), (k, 2))   # no I J (P Q) words: zeros of no memory
+    arcs = ((kind == CW) | (kind == CCW) | (kind == SPLINE)).any()
+    ij = np.concatenate([p[2] for p in parts]) if arcs else none
+    pq = np.concatenate([p[3] for p in parts]) if (kind == SPLINE).any() else none
+    return MoveTable(kind, q, ij, pq, None, stop)
+
+
+def _or_nan(a, k: int, width: int) -> np.ndarray:
+    return a if a is not None else np.full((k, width), np.nan)
+
+
+def _program(pieces: list[Motion] | MoveTable, settings: GcodeSettings):
+    """(settings, dialect, head lines, Body, tail lines), every check done (nothing is written yet).
+    ``pieces``: the motion plans, or their printed moves already (:func:`table_of_windows`)."""
     s = settings.resolved()
     dialect = get_dialect(s.dialect)
     check_motion_supported(s)
-    t = move_table(pieces, s)
+    t = pieces if isinstance(pieces, MoveTable) else move_table(pieces, s)
     top = float(t.q[:, 2].max()) * 10.0 ** -s.decimals
     if s.safe_z < top:
         raise UsageError(f"--safe-z {s.safe_z:g} lies below the path (which reaches Z {top:g}); the "
