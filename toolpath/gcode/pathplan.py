@@ -2,10 +2,12 @@
 
 :func:`toolpath.gcode.plan` takes the pieces as Curves: at 10⁷ segments their Bézier points and
 coefficients alone are about a gigabyte. Here nothing of the curve is held whole: the fail-fast checks
-take their maxima over the windows, G1 lines are the windowed tolerance placement
-(:func:`toolpath.chords.tolerance_polyline` of the Path), arcs are fitted window by window
-(:mod:`toolpath.gcode.arcwin`) and G5 splines are one move per segment, a window at a time. The plans
-are the same, move for move, as :func:`~toolpath.gcode.plan` of the path's pieces.
+take their maxima over the windows, G1 lines are the tolerance placement made a run of vertices at a
+time (:func:`toolpath.chords.tolerance_runs` of the Path), arcs are fitted window by window
+(:mod:`toolpath.gcode.arcwin`) and G5 splines are one move per segment, a window at a time.
+:func:`plan_windows` hands the moves on as they are made (:class:`~toolpath.gcode.motion.Fragment` s of
+the pieces), so the whole plan is never held; :func:`plan_path` joins them. The plans are the same, move
+for move, as :func:`~toolpath.gcode.plan` of the path's pieces.
 """
 
 from __future__ import annotations

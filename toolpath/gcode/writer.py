@@ -4,7 +4,10 @@ Every number is printed by :mod:`toolpath.gcode.numfmt` (fixed decimals, no expo
 path's moves by :mod:`toolpath.gcode.movetext`, column by column. Every check (safe Z, envelope, line
 numbers, printable feeds) is done before the first line is written; :func:`write_program` then writes
 the path a chunk of moves at a time, so the program's text never exists whole in memory (the chunks
-make the same bytes as :func:`render`'s one string).
+make the same bytes as :func:`render`'s one string). A plan made window by window
+(:func:`toolpath.gcode.pathplan.plan_windows`) is printed into the move table a batch at a time
+(:func:`table_of_windows`): only the moves' printed counts are held whole, so that the checks on the
+whole program (safe Z, envelope, line numbers) are still made before the first line is written.
 """
 
 from __future__ import annotations
