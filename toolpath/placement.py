@@ -19,7 +19,9 @@ runs of segments (a Path's windows), so its curve is never held at once:
 
 Every step works on one vertex, chord, part or block at a time (elementwise arithmetic, sums in a fixed
 order, maxima), so the vertices do not depend on the runs the path was read in: a Path with windows of
-16 segments gives the very bytes of one window.
+16 segments gives the very bytes of one window. For the same reason steps 2–5 are made for ``_CHUNK``
+vertices of the first placement at a time (:func:`polyline_runs`, whole blocks): only Φ (8 bytes a
+segment) is held for the whole path, and G-code lines take the vertices run by run (issue 19).
 """
 
 from __future__ import annotations
