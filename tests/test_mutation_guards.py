@@ -263,7 +263,7 @@ def test_bounding_regions_are_the_edges_moved_out_by_the_caps():
     from toolpath.curve import Curve
     from tests.conftest import random_walk
     c = Curve(random_walk(20, 3, 40.0, 2), alpha=1.0)
-    ext = bounds.segment_extents(c)
+    ext = bounds.region_extents(c, bounds.segment_extents(c))   # grown by the ends' rounding
     reg = bounds.bounding_regions(c)
     u = c.edges / np.linalg.norm(c.edges, axis=1)[:, None]
     np.testing.assert_allclose(reg.a, c.points[:-1] - ext.before[:, None] * u, atol=1e-12)

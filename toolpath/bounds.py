@@ -43,7 +43,7 @@ from toolpath.path import Path
 
 __all__ = ["SAFETY", "Extents", "Frame", "Regions", "bounding_regions", "cap_constant", "deviation_bounds",
            "eq5_h", "eq6_bound", "eq8_cap", "frame", "hull_bounds", "loose_line_constant", "neighbour_geometry",
-           "refine_edges", "segment_distances", "segment_extents"]
+           "refine_edges", "region_extents", "segment_distances", "segment_extents"]
 
 #: Relative inflation (of the edge length) added to every computed bound against rounding.
 SAFETY = 1e-9
@@ -164,9 +164,27 @@ def deviation_bounds(curve: Curve | Path, tight: bool = True, f: Frame | None = 
     return h
 
 
+def region_extents(curve: Curve, ext: Extents) -> Extents:
+    """The extents of :func:`segment_extents` as the regions need them, where an end is moved out by an
+    overshoot: ``B₀ − before·axis`` is rounded to the coordinates' grid, and far from the origin (1e15
+    with features of 1) that grid is coarser than ``SAFETY``·L, so the rounded end could cut off the
+    curve. There the overshoots and the half-width grow by a bound on that rounding (√d · 4ε · the
+    magnitudes involved); an unmoved end (no overshoot, every segment at α = ½ but for rounding) is
+    the waypoint itself, exact, and is left alone."""
+    moved = (ext.before > 0) | (ext.after > 0)
+    if not moved.any():
+        return ext
+    B = curve.bezier
+    mag = np.maximum(np.abs(B[:, 0]).max(axis=1), np.abs(B[:, 3]).max(axis=1)) + ext.before + ext.after
+    grow = np.where(moved, 4 * np.finfo(float).eps * np.sqrt(B.shape[2]) * mag, 0.0)
+    return Extents(ext.lateral + grow, np.where(moved, ext.before + grow, 0.0),
+                   np.where(moved, ext.after + grow, 0.0))
+
+
 def bounding_regions(curve: Curve, tight: bool = True, ext: Extents | None = None) -> Regions:
-    """Boxes (2D) / cylinders (3D) that contain every segment's curve (§4, Figure 5; §5 global rule)."""
-    ext = segment_extents(curve, tight) if ext is None else ext
+    """Boxes (2D) / cylinders (3D) that contain every segment's curve (§4, Figure 5; §5 global rule).
+    ``ext``: the :func:`segment_extents`; the regions use their :func:`region_extents`."""
+    ext = region_extents(curve, segment_extents(curve, tight) if ext is None else ext)
     f_axis = curve.edges / curve.edge_lengths[:, None]
     B = curve.bezier
     a = B[:, 0] - ext.before[:, None] * f_axis
@@ -276,8 +294,10 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
     d1 = a1 - a0
     d2 = b1 - b0
     r = a0 - b0
-    out = np.minimum(np.minimum(_point_segment(a0, b0, d2), _point_segment(a1, b0, d2)),
-                     np.minimum(_point_segment(b0, a0, d1), _point_segment(b1, a0, d1)))
+    # Every vector is a difference of the inputs (or small multiples of one), never an absolute point
+    # rounded: far from the origin (1e15 + features of 1) a rounded point is off by a whole unit.
+    out = np.minimum(np.minimum(_point_segment(r, d2), _point_segment(a1 - b0, d2)),
+                     np.minimum(_point_segment(-r, d1), _point_segment(b1 - a0, d1)))
     u, v, w = (_as3(x) for x in (d1, d2, -r))
     n = np.cross(u, v)
     nn = np.einsum("ij,ij->i", n, n)
@@ -285,8 +305,8 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
         sc = np.einsum("ij,ij->i", np.cross(w, v), n) / np.where(nn > 0, nn, 1.0)
     inner = np.flatnonzero((nn > 0) & (sc > 0) & (sc < 1))
     if len(inner):
-        foot = a0[inner] + sc[inner, None] * d1[inner]
-        out[inner] = np.minimum(out[inner], _point_segment(foot, b0[inner], d2[inner]))
+        foot = r[inner] + sc[inner, None] * d1[inner]            # the foot, from b0
+        out[inner] = np.minimum(out[inner], _point_segment(foot, d2[inner]))
     # Rows of tiny segments (merge tolerance 0): |n|², a fourth power of their lengths, underflows and the
     # interior candidate is lost; they are recomputed on their differences scaled by a power of two.
     big = np.maximum(np.abs(d1).max(axis=1), np.maximum(np.abs(d2).max(axis=1), np.abs(r).max(axis=1)))
@@ -299,12 +319,14 @@ def segment_distances(a0, a1, b0, b1) -> np.ndarray:
     return out
 
 
-def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Distance of points ``p`` to segments ``[a, a + d]`` (row-wise; a point where d = 0)."""
+def _point_segment(w: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Distance of points ``a + w`` to segments ``[a, a + d]`` (row-wise; a point where d = 0), from the
+    differences ``w`` and ``d`` alone: ``|w − t d|`` has the rounding of the local lengths, where
+    ``p − (a + t d)`` had that of the coordinates."""
     dd = np.einsum("ij,ij->i", d, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    return edge_lengths(p - (a + t[:, None] * d))
+        t = np.clip(np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return edge_lengths(w - t[:, None] * d)
 
 
 def _as3(x: np.ndarray) -> np.ndarray:

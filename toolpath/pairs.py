@@ -172,7 +172,7 @@ def _overlap(ai, bi, aj, bj, ri_, rj_) -> np.ndarray:
         return hl, u, np.column_stack([-u[:, 1], u[:, 0]])
 
     (hli, ui, vi), (hlj, uj, vj) = axes(ai, bi), axes(aj, bj)
-    d = 0.5 * ((aj + bj) - (ai + bi))
+    d = 0.5 * ((aj - ai) + (bj - bi))       # differences first: sums of far coordinates lose their digits
     separated = np.zeros(len(ai), dtype=bool)
     for n in (ui, vi, uj, vj):
         ri = hli * np.abs(np.einsum("ij,ij->i", ui, n)) + ri_ * np.abs(np.einsum("ij,ij->i", vi, n))

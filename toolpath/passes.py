@@ -167,8 +167,9 @@ def _regions_into(geo: Geometry, at, curve: Curve, alpha: float, rows=slice(None
     f = bounds.frame(curve)
     ext = bounds.segment_extents(curve, True, f)
     reg = bounds.bounding_regions(curve, True, ext)
+    grown = bounds.region_extents(curve, ext)                   # the overshoots the regions were made of
     geo.lo[at], geo.hi[at] = boxes32(reg.a[rows], reg.b[rows], reg.radius[rows])
-    geo.set_overshoots(at, ext.before[rows], ext.after[rows])
+    geo.set_overshoots(at, grown.before[rows], grown.after[rows])
     geo.rad[at] = reg.radius[rows]
     geo.dev[at] = bounds.deviation_bounds(curve, True, f, ext)[rows]
     if alpha != 0.5:
