@@ -43,14 +43,23 @@ def vertex_angles(points: np.ndarray, closed: bool, vertices=None) -> tuple[np.n
     if vertices is None:
         vertices = np.arange(n) if closed else np.arange(1, max(n - 1, 1))
     v = np.asarray(vertices, dtype=np.intp)
-    a = P[(v - 1) % n] - P[v]
-    b = P[(v + 1) % n] - P[v]
+    # Each arm scaled by its own power of two (exact; the angle does not change): edges of 1e-160 in a
+    # path of size 1 had products of 1e-320, subnormal, and angles off by 1e-3 (59.99° passed).
+    a = _power_scaled(P[(v - 1) % n] - P[v])
+    b = _power_scaled(P[(v + 1) % n] - P[v])
     dot = np.einsum("ij,ij->i", a, b)
     if P.shape[1] == 2:
         cross = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
     else:
         cross = edge_lengths(np.cross(a, b))
     return v, np.arctan2(cross, dot)              # atan2: accurate for tiny and near-π angles
+
+
+def _power_scaled(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` times the power of two that brings their largest component into [½, 1)."""
+    big = np.abs(v).max(axis=1) if v.size else np.zeros(len(v))
+    _, e = np.frexp(np.where(big > 0, big, 1.0))
+    return np.ldexp(v, -e[:, None])
 
 
 def corner_violations(points: np.ndarray, closed: bool, chunk: int = 1 << 18) -> tuple[np.ndarray, np.ndarray]:
@@ -77,7 +86,8 @@ def corner_violations(points: np.ndarray, closed: bool, chunk: int = 1 << 18) ->
             a, b = P[s - 1:e - 1] - P[s:e], P[s + 1:e + 1] - P[s:e]
         dot = np.einsum("ij,ij->i", a, b)
         norms = np.sqrt(np.einsum("ij,ij->i", a, a) * np.einsum("ij,ij->i", b, b))
-        found.append(s + np.flatnonzero(dot >= (0.5 - 1e-6) * norms))
+        # Rows whose |a|²|b|² is near or below the subnormal range go to the exact angle whatever it is.
+        found.append(s + np.flatnonzero((dot >= (0.5 - 1e-6) * norms) | (norms < 2.0 ** -400)))
     idx, ang = vertex_angles(P, closed, np.concatenate(found) if found else np.zeros(0, np.intp))
     bad = ang <= MIN_ANGLE * (1 + 1e-12)
     return idx[bad], ang[bad]
