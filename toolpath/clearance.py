@@ -55,13 +55,16 @@ class ClearanceCheck:
     where not ``ok``, no lower bound but how close the curve is known to come: the smaller of the
     smallest exact distance measured at a point of it and ``edge_distance + h`` (the curve passes
     within ``h`` of every point of its edge); ``measured``: smallest exact distance found at a point of
-    that curve (inf if none was measured); ``ok``: the curve of segment i is certified at least C away.
+    that curve (inf if none was measured); ``ok``: the curve of segment i is certified at least C away;
+    ``proven``: a proven lower bound (≥ 0) of the distance of segment i's curve, wherever ``ok`` or not
+    (where ``ok`` it is ``lower``; elsewhere the least bound over the pieces it was last cut into).
     """
 
-    def __init__(self, clearance, edge_distance, h, by_bound, lower, measured, ok):
+    def __init__(self, clearance, edge_distance, h, by_bound, lower, measured, ok, proven=None):
         self.clearance = clearance
         self.edge_distance, self.h, self.by_bound = edge_distance, h, by_bound
         self.lower, self.measured, self.ok = lower, measured, ok
+        self.proven = np.where(ok, lower, 0.0) if proven is None else proven
 
     @property
     def certified(self) -> bool:
@@ -104,6 +107,10 @@ def check_clearance(curves, obstacles: Obstacles, clearance: float) -> Clearance
     Q, owner = B[todo], todo
     failed = np.zeros(m, dtype=bool)
     piece_lower = np.full(m, np.inf)
+    # A proven lower bound of a failed segment: the pieces cleared so far and the undecided pieces of the
+    # last depth examined whole cover its curve, each within its D − slack − e of the obstacles (capped
+    # distances are at most the true ones). Before any cut: the whole segment, by the bound.
+    undecided_floor = d_edge - slack - h
     for depth in range(MAX_DEPTH + 1):
         if len(Q) == 0:
             break
@@ -111,13 +118,21 @@ def check_clearance(curves, obstacles: Obstacles, clearance: float) -> Clearance
         Q, owner = Q[keep], owner[keep]
         if len(Q) == 0:
             break
+        whole = np.ones(m, dtype=bool)          # segments whose pieces at this depth are all examined
         if len(Q) > MAX_PIECES:                 # give up on the rest: they stay undecided (not clear)
             failed[np.unique(owner[MAX_PIECES:])] = True
+            whole[np.unique(owner[MAX_PIECES:])] = False
             Q, owner = Q[:MAX_PIECES], owner[:MAX_PIECES]
         e = _control_distance(Q)
         D, _ = obstacles.segment_distance(Q[:, 0], Q[:, 3], C + e + 2 * slack)
         clear = D - slack - e >= C
         np.minimum.at(piece_lower, owner[clear], D[clear] - slack - e[clear])
+        floor = np.full(m, np.inf)
+        np.minimum.at(floor, owner[~clear], D[~clear] - slack - e[~clear])
+        seen = np.zeros(m, dtype=bool)
+        seen[owner] = True
+        now = seen & whole
+        undecided_floor[now] = floor[now]
         # Chords closer than C: measure their end points exactly (points of the curve).
         near = np.flatnonzero(~clear & (D < C + slack))
         if len(near):
@@ -138,13 +153,14 @@ def check_clearance(curves, obstacles: Obstacles, clearance: float) -> Clearance
     ok[good] = True
     lower[good] = piece_lower[good]
     lower[failed] = np.minimum(measured[failed], d_edge[failed] + h[failed])
+    proven = np.where(ok, lower, np.maximum(0.0, np.minimum(piece_lower, undecided_floor)))
     # Measured: exact distances at the start and the middle of every segment's curve (and the end of
     # the last), beside the points the dense check measured; resolved up to 2C + h_i.
     curve_pts = np.concatenate([B[:, 0], (B[:, 0] + 3 * B[:, 1] + 3 * B[:, 2] + B[:, 3]) / 8, B[-1:, 3]])
     who = np.concatenate([np.arange(m), np.arange(m), [m - 1]])
     pd, _ = obstacles.point_distance(curve_pts, 2 * C + h[who])
     np.minimum.at(measured, who, pd)
-    return ClearanceCheck(C, d_edge, h, by_bound, lower, measured, ok)
+    return ClearanceCheck(C, d_edge, h, by_bound, lower, measured, ok, proven)
 
 
 #: Rounds of clearance refinement (each halves the polygon edges whose curve was not certified).
@@ -261,7 +277,7 @@ def clearance_summary(cert, chk: ClearanceCheck, obstacles: Obstacles, inserted=
         "required": chk.clearance,
         "certified": bool(certified),
         "min_measured": float(np.min(chk.measured)),
-        "min_lower_bound": float(np.min(chk.lower)),
+        "min_lower_bound": float(np.min(chk.proven)),
         "certified_by_bound": {"count": int(chk.by_bound.sum()), "share": float(chk.by_bound.mean()) if m else 1.0},
         "segments_checked_densely": int((~chk.by_bound).sum()),
         "segments_not_certified": [int(g) for g in chk.failed[:200]],
