@@ -17,6 +17,7 @@ from toolpath.cli_common import load, load_clearance, open_outputs, warn
 from toolpath.cli_plot import plot_input
 from toolpath.cli_smooth import OUTPUT_FORMATS, output_format, write_curve
 from toolpath.errors import ToolpathError, UsageError
+from toolpath.gcode.cli_glue import NAMES as GCODE_NAMES
 from toolpath.gcode.cli_glue import check_before_planning, gcode_options
 from toolpath.io import INPUT_FORMATS
 from toolpath.io.output import STDOUT
@@ -168,6 +169,14 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
                          + ("G-code moves are planned within --tolerance (G1 lines, --arcs or --splines)"
                             if fmt == "gcode" else "--to bezier writes the curve's own Bezier segments")
                          + ": drop it, or write csv/json/svg")
+    given = [n for n in GCODE_NAMES if ctx.get_parameter_source(n) in (click.core.ParameterSource.COMMANDLINE,
+                                                                       click.core.ParameterSource.ENVIRONMENT)]
+    if given and fmt in ("csv", "json", "svg", "bezier"):
+        # A G-code option with another output would be silently ignored (an --envelope never checked).
+        flags = ", ".join("--" + n.replace("_", "-") for n in given)
+        raise UsageError(f"{flags} appl{'ies' if len(given) == 1 else 'y'} to G-code output (-o FILE.nc or "
+                         f"--to gcode), not to {fmt}: drop {'it' if len(given) == 1 else 'them'} or write "
+                         "G-code")
     if timed and report_path is not None:
         raise UsageError("--report does not apply to timed keyframes (nothing is certified there)")
     outs = open_outputs(ctx, [("INPUT", input), ("--preamble", gcode["preamble"]),
