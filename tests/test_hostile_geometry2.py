@@ -469,3 +469,39 @@ def test_cli_check_reports_a_proven_lower_bound(tmp_path):
     proc = run_cli("check", src, "--obstacles", mesh, "--clearance", "0.5", "--json")
     cl = json.loads(proc.stdout)["clearance"]
     assert proc.returncode == 0 and 0.5 <= cl["min_lower_bound"] <= 0.5137 <= cl["min_measured"]
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-200, 1e-160, 1e-140, 1.0, 1e140, 2e149])
+@pytest.mark.parametrize("alpha", [0.5, 0.75, 1.0])
+def test_deviation_bounds_hold_at_every_scale(scale, alpha):
+    """bounds.deviation_bounds (library, and the clearance check's first step) squared its terms: below
+    about 1e-154 they underflowed (1e-200: every bound 0; 1e-160: 0.1352 where the curve reaches 0.1356),
+    above 1e154 they overflowed to inf. Against the curve's exact distance to its edge (mpmath)."""
+    from toolpath import bounds
+    from toolpath.curve import Curve
+    P = np.array([[0, 0], [1, 0.3], [2, -0.2], [3, 0.5], [4, 0.1], [4.5, 1.2]]) * scale
+    c = Curve(P, alpha)
+    h = bounds.deviation_bounds(c)
+    ref = bounds.deviation_bounds(Curve(P / scale, alpha))
+    assert np.isfinite(h).all()
+    np.testing.assert_allclose(h / scale, ref, rtol=1e-12)
+    for k in range(c.n_segments):
+        B = [_mp(p) for p in c.bezier[k]]
+        far = max(_point_segment([(1 - t) ** 3 * B[0][i] + 3 * (1 - t) ** 2 * t * B[1][i]
+                                  + 3 * (1 - t) * t ** 2 * B[2][i] + t ** 3 * B[3][i] for i in range(2)],
+                                 _mp(c.points[k]), _mp(c.points[k + 1]))
+                  for t in (mpmath.mpf(j) / 32 for j in range(33)))
+        assert far <= mpmath.mpf(float(h[k])), (k, float(far / scale), h[k] / scale)
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-200, 1e-160, 1e-100])
+def test_clearance_at_tiny_scales_is_not_certified_by_a_flushed_bound(tmp_path, scale):
+    """The dip comes to 0.514 of the box: 0.6 must not be certified at any scale (at 1e-200 the bound
+    was 0 and every segment was "certified by the bound")."""
+    from toolpath.clearance import check_clearance
+    from toolpath.obstacles import load_obstacles
+    obs = load_obstacles([_obj(tmp_path / "box.obj", BOX_V * scale, BOX_F)])
+    cert = certify(DIP * scale, corners="report", overlaps="report")
+    chk = check_clearance([cert.curve], obs, 0.6 * scale)
+    assert not chk.certified and chk.proven.min() / scale <= 0.5137
+    assert check_clearance([cert.curve], obs, 0.5 * scale).certified

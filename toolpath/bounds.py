@@ -128,13 +128,24 @@ def segment_extents(curve: Curve, tight: bool = True, f: Frame | None = None) ->
     return Extents(lateral, np.where(before > 0, before + pad, 0.0), np.where(after > 0, after + pad, 0.0))
 
 
+def _hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``√(a² + b²)`` of non-negative rows; numpy's hypot where the squares would underflow or overflow
+    (below about 1e-136 or above 1e135: a curve of size 1e-200 had its bound flushed to 0, and the
+    clearance check certified it by that bound), the same bits as the squares elsewhere."""
+    out = np.sqrt(a * a + b * b)
+    big = np.maximum(a, b)
+    odd = np.flatnonzero(((big < 2.0 ** -450) & (big > 0)) | (big > 2.0 ** 450))
+    if len(odd):
+        out[odd] = np.hypot(a[odd], b[odd])
+    return out
+
+
 def hull_bounds(curve_or_bezier, f: Frame | None = None) -> np.ndarray:
     """max(dist(B₁, [B₀, B₃]), dist(B₂, [B₀, B₃])): the convex-hull bound on the distance to the edge."""
     f = frame(curve_or_bezier) if f is None else f
 
     def dist(x, y):
-        out = np.maximum(0.0, np.maximum(-x, x - f.length))
-        return np.sqrt(out * out + y * y)
+        return _hypot(np.maximum(0.0, np.maximum(-x, x - f.length)), y)
 
     return np.maximum(dist(f.x1, f.y1), dist(f.x2, f.y2)) * (1 + SAFETY) + SAFETY * f.length
 
@@ -158,7 +169,7 @@ def deviation_bounds(curve: Curve | Path, tight: bool = True, f: Frame | None = 
     if tight and f is None:
         f = frame(curve)
     ext = segment_extents(curve, tight, f) if ext is None else ext
-    h = np.sqrt(ext.lateral ** 2 + np.maximum(ext.before, ext.after) ** 2)
+    h = _hypot(ext.lateral, np.maximum(ext.before, ext.after))
     if tight:
         h = np.minimum(h, hull_bounds(curve, f))
     return h
