@@ -505,3 +505,79 @@ def test_clearance_at_tiny_scales_is_not_certified_by_a_flushed_bound(tmp_path, 
     chk = check_clearance([cert.curve], obs, 0.6 * scale)
     assert not chk.certified and chk.proven.min() / scale <= 0.5137
     assert check_clearance([cert.curve], obs, 0.5 * scale).certified
+
+
+# --- G-code: options that would be ignored, moves far from the origin, nearly straight arcs --------
+
+@pytest.mark.parametrize("option", [["--envelope=0:1,0:1"], ["--units", "in"], ["--arcs"], ["--dialect", "grbl"],
+                                    ["--safe-z", "50", "--feed", "100"]])
+@pytest.mark.parametrize("to", ["csv", "bezier"])
+def test_gcode_options_with_another_output_are_refused(tmp_path, option, to):
+    """They were silently ignored: --envelope=0:1,0:1 -o out.csv exited 0 with the contour far outside."""
+    from tests.conftest import SAMPLES
+    out = tmp_path / f"out.{'json' if to == 'bezier' else to}"
+    proc = run_cli("smooth", SAMPLES / "contour.csv", "--closed", *option, "--to", to, "-o", out)
+    assert proc.returncode == 2 and not out.exists()
+    assert option[0].split("=")[0] in proc.stderr and "G-code output" in proc.stderr
+
+
+def _walk_csv(tmp_path, offset: float, dim: int = 2, seed: int = 0) -> tuple:
+    from tests.test_hostile_certify import smooth_walk
+    P = smooth_walk(8, dim, seed)                  # certified as given (no corner, no overlap)
+    P = P / np.abs(P).max() * 20 + offset
+    if dim == 3:
+        P[:, 2] -= offset + 30
+    src = tmp_path / "walk.csv"
+    src.write_text(("x,y,z\n" if dim == 3 else "x,y\n")
+                   + "\n".join(",".join(repr(float(v)) for v in p) for p in P) + "\n")
+    return src, P
+
+
+def _program_error(src, motion, dialect, E, *extra):
+    """(worst distance of a printed move from the curve, of the curve from the program) / E."""
+    from tests.test_hostile_gcode import bezier_polyline, distance_to_polyline, program_moves, uniform
+    bez = run_cli("smooth", src, "--to", "bezier", "-q", "-o", "-")
+    assert bez.returncode == 0, bez.stderr
+    prog = run_cli("smooth", src, *([motion] if motion else []), "--dialect", dialect, "--tolerance", repr(E),
+                   "--safe-z", "5", "--to", "gcode", "-q", "-o", "-", *extra)
+    assert prog.returncode == 0, prog.stderr
+    h = E / 5
+    curve = bezier_polyline(json.loads(bez.stdout), h=h)
+    moves = program_moves(prog.stdout, h)
+    worst = max(distance_to_polyline(p, curve).max() for _, _, p in moves)
+    back = distance_to_polyline(curve, uniform(np.concatenate([p for _, _, p in moves]), h)).max()
+    return worst / E, back / E, prog.stdout
+
+
+FAR = [(1e9, "--arcs", "linuxcnc", 2), (1e11, "", "grbl", 2)] + [
+    pytest.param(*case, marks=pytest.mark.slow) for case in
+    [(1e11, "--arcs", "linuxcnc", 3), (1e11, "--arcs", "grbl", 2), (1e10, "--splines", "linuxcnc", 2),
+     (1e11, "--splines", "marlin", 2), (1e9, "", "linuxcnc", 3), (1e6, "--arcs", "marlin", 3)]]
+
+
+@pytest.mark.parametrize("offset, motion, dialect, dim", FAR)
+def test_programs_far_from_the_origin_keep_the_tolerance(tmp_path, offset, motion, dialect, dim):
+    """Every printed move within E of the curve (LinuxCNC: within E/2, the header's split with G64 P)
+    and the curve within E of the program, 1e6 … 1e11 from the origin (measured 0.45–0.98 E)."""
+    src, _ = _walk_csv(tmp_path, offset, dim)
+    worst, back, text = _program_error(src, motion, dialect, 0.01)
+    share = 0.5 if dialect == "linuxcnc" else 1.0
+    assert worst <= share + 1e-4 and back <= share + 1e-4, (worst, back)
+    if motion == "--arcs":
+        assert "G2 " in text or "G3 " in text
+
+
+@pytest.mark.parametrize("bow", [0.01, 0.1, 1.0])
+def test_nearly_straight_arcs_keep_the_tolerance_and_rs274_runs_them(tmp_path, bow):
+    """Arcs of radius up to 1.3e4 on a 100 mm path: within E/2 (LinuxCNC) and accepted by rs274 with its
+    strictest arc tolerance."""
+    from tests.gcode_util import need_rs274, rs274
+    x = np.linspace(0, 100, 12)
+    src = tmp_path / "bow.csv"
+    src.write_text("x,y\n" + "\n".join(f"{float(a)!r},{float(bow * np.sin(a / 100 * np.pi))!r}" for a in x) + "\n")
+    worst, back, text = _program_error(src, "--arcs", "linuxcnc", 0.01)
+    assert worst <= 0.5 + 1e-4 and back <= 0.5 + 1e-4
+    need_rs274()
+    program = tmp_path / "bow.ngc"
+    program.write_text(text)
+    rs274(program, tmp_path)
