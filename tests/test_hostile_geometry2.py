@@ -31,6 +31,7 @@ from hypothesis import strategies as st
 
 from tests.conftest import run_cli
 from tests.geometry_util import bezier_points
+from tests.test_hostile_certify import BOX_F, BOX_V, _obj
 from toolpath.certify import certify
 
 mpmath.mp.dps = 80
@@ -421,15 +422,6 @@ def test_a_wide_corner_between_tiny_edges_passes(tiny):
 
 # --- clearance: the proven lower bound -------------------------------------------------------------
 
-def _obj(path, V, F):
-    path.write_text("".join("v %r %r %r\n" % tuple(map(float, v)) for v in V)
-                    + "".join("f %d %d %d\n" % tuple(int(i) + 1 for i in f) for f in F))
-    return path
-
-
-BOX_V = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
-BOX_F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
 #: Above the box, dipping to 0.51 of it near t = ¼ of segment 1 (not at a point the check measures).
 DIP = np.array([[-6.0, 0, 3.0], [-3.0, 0, 1.2], [3.0, 0, 3.0], [6.0, 0, 3.2]])
 
