@@ -125,7 +125,10 @@ def check_clearance(curves, obstacles: Obstacles, clearance: float) -> Clearance
             who = np.concatenate([owner[near], owner[near]])
             pd, _ = obstacles.point_distance(ends, C + 2 * slack)
             np.minimum.at(measured, who, pd)
-            bad = who[pd < C]
+            # A curve point within the slack of C is in every piece that holds it, whose chord is then
+            # never clear (D <= pd < C + slack): its owner fails now, as it would at MAX_DEPTH after
+            # 2^18 bisections (a path along a wall at C + 1e-13, or slack above C: minutes of work).
+            bad = who[pd < C + slack]
             failed[bad] = True
         undecided = ~clear
         if depth == MAX_DEPTH:

@@ -114,15 +114,24 @@ def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
     naming ``rate`` for a rate that is not positive, or that gives more than :data:`MAX_ROWS` rows)."""
     if not (rate > 0 and np.isfinite(rate)):
         raise ValueError(f"rate must be a positive number, got {rate}")
-    n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
-    if n > MAX_ROWS:
-        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {n} rows, more than {MAX_ROWS}")
-    tau = t0 + np.arange(n) / rate
+    rows = np.floor((t1 - t0) * rate * (1 + 1e-12)) + 1      # a float: 1e150 · 10 is no int to print
+    if not rows <= MAX_ROWS:
+        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {rows:.3g} rows, more than "
+                         f"{MAX_ROWS}")
+    tau = t0 + np.arange(int(rows)) / rate
     tau = tau[tau <= t1]
-    if tau[-1] < t1 and (t1 - tau[-1]) > 1e-9 / rate:
-        tau = np.append(tau, t1)
-    else:
+    # The last sample within a billionth of a step of t1 becomes t1, unless it is t0 itself (a step
+    # longer than the whole span, --rate 1e-300: both keyframe times are kept).
+    if len(tau) > 1 and t1 - tau[-1] <= 1e-9 / rate:
         tau[-1] = t1
+    elif tau[-1] < t1:
+        tau = np.append(tau, t1)
+    if len(tau) > 1 and not np.all(np.diff(tau) > 0):
+        # At t ~ 1e15 doubles are 0.125 apart: t0 + k/rate repeats a time (two rows, one instant).
+        k = int(np.flatnonzero(np.diff(tau) <= 0)[0])
+        raise ValueError(f"rate {rate:g}: sample times t0 + k/rate cannot be told apart at t = "
+                         f"{tau[k]:.17g} (doubles there are {np.spacing(tau[k]):.3g} apart, the step is "
+                         f"{1 / rate:.3g}); lower the rate or shift the times towards 0")
     return tau
 
 

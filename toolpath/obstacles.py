@@ -9,8 +9,11 @@ The clearance of a curve is certified in :mod:`toolpath.clearance`.
 
 from __future__ import annotations
 
+import io
 import itertools
 import os
+import re
+import stat
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -19,7 +22,7 @@ from toolpath.curve import MAX_COORDINATE, edge_lengths
 from toolpath.distance import dot_rows, frame_of, lift3, segment_triangle_sq
 from toolpath.errors import InputError
 
-__all__ = ["Obstacles", "is_closed", "load_obstacles"]
+__all__ = ["MAX_MESH_BYTES", "MAX_MESH_TRIANGLES", "Obstacles", "is_closed", "load_obstacles"]
 
 # Pairs evaluated per block in the exact distance (bounds the size of the temporaries).
 _BLOCK = 1 << 17
@@ -200,6 +203,72 @@ def _watertight(V: np.ndarray, F: np.ndarray) -> bool:
     return is_closed(inverse.reshape(-1)[F])
 
 
+#: Largest mesh file read (bytes) and most triangles: loading and indexing take ~40 µs a triangle (a
+#: million: 40 s before any distance), so a bigger mesh is refused, naming the sizes, rather than run.
+MAX_MESH_BYTES = 128 << 20
+MAX_MESH_TRIANGLES = 500_000
+# An OBJ face with a vertex index 0 (indices start at 1): trimesh reads it as the last vertex, silently.
+_OBJ_ZERO_INDEX = re.compile(rb"(?m)^[ \t]*f[ \t][^\n]*?(?<![0-9.eE+-])0(?=[/ \t\r\n]|$)")
+
+
+def _sniff(head: bytes, size: int | None) -> str | None:
+    """The mesh format of a file whose name does not say (no extension, a FIFO, ``<(...)``)."""
+    if head.startswith(b"glTF"):
+        return "glb"
+    if head[:3] == b"ply":
+        return "ply"
+    if head.lstrip()[:3] == b"OFF":
+        return "off"
+    if len(head) >= 84 and size == 84 + 50 * int.from_bytes(head[80:84], "little"):
+        return "stl"
+    if head.lstrip()[:5].lower() == b"solid" and b"facet" in head:
+        return "stl_ascii"
+    if re.search(rb"(?m)^[ \t]*v[ \t]", head):
+        return "obj"
+    return None
+
+
+def _read_mesh_file(name: str):
+    """(file object or name, trimesh file type) of one mesh file, read at most once and within
+    :data:`MAX_MESH_BYTES`; InputError (exit 3) naming the file for anything that is not one."""
+    import trimesh
+
+    if name == "-":
+        raise InputError("an obstacle mesh is read from a file, not from standard input", name)
+    try:
+        st = os.stat(name)
+    except FileNotFoundError:
+        raise InputError("obstacle mesh not found (no such file)", name) from None
+    except OSError as exc:
+        raise InputError(f"obstacle mesh cannot be read ({exc.strerror or 'error'})", name) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError("is a directory, not an obstacle mesh file", name)
+    regular = stat.S_ISREG(st.st_mode)
+    if regular and st.st_size > MAX_MESH_BYTES:
+        raise InputError(f"obstacle mesh of {st.st_size:,} bytes, more than the {MAX_MESH_BYTES >> 20} MiB "
+                         "read", name)
+    ext = os.path.splitext(name)[1].lower().lstrip(".")
+    try:
+        with open(name, "rb") as fh:
+            # A FIFO, a device or <(...): read once, bounded (/dev/zero never ends).
+            data = fh.read(MAX_MESH_BYTES + 1) if not regular or ext == "obj" else fh.read(1024)
+    except OSError as exc:
+        raise InputError(f"obstacle mesh cannot be read ({exc.strerror or 'error'})", name) from None
+    if not data:
+        raise InputError("obstacle mesh file is empty", name)
+    if len(data) > MAX_MESH_BYTES:
+        raise InputError(f"obstacle mesh larger than the {MAX_MESH_BYTES >> 20} MiB read", name)
+    known = ext in trimesh.available_formats()
+    file_type = ext if known else _sniff(data[:1024], st.st_size if regular else len(data))
+    if file_type is None:
+        raise InputError("cannot tell the mesh format (give the file an extension: .stl, .obj, .ply, "
+                         ".off, .glb)", name)
+    if file_type == "obj" and _OBJ_ZERO_INDEX.search(data):
+        raise InputError("an OBJ face uses vertex index 0 (OBJ indices start at 1)", name)
+    source = name if regular and known and file_type != "obj" else io.BytesIO(data)
+    return source, file_type
+
+
 def load_obstacles(paths) -> Obstacles:
     """Load every mesh file trimesh can read into one :class:`Obstacles`; InputError (exit 3) otherwise."""
     import trimesh
@@ -207,15 +276,18 @@ def load_obstacles(paths) -> Obstacles:
     tris, owners, names, tight = [], [], [], []
     for k, path in enumerate(paths):
         name = os.fspath(path)
-        if not os.path.isfile(name):
-            raise InputError("obstacle mesh not found (no such file)", name)
+        source, file_type = _read_mesh_file(name)
         try:
             # Unprocessed: trimesh's processing merges vertices on a 1e-8 grid (rounded to 64-bit
             # integers), which collapses a mesh of coordinates below ~1e-8 or above ~1e11 into one point.
             # The distances are to the file's own triangles; the processed mesh serves only for topology.
-            loaded = trimesh.load(name, force="mesh", process=False)
-        except Exception as exc:  # trimesh raises many kinds; each means "not a mesh we can read"
-            raise InputError(f"not a mesh trimesh can read ({type(exc).__name__}: {exc})", name) from None
+            loaded = trimesh.load(source, file_type=file_type, force="mesh", process=False)
+        except (ImportError, NotImplementedError):
+            raise InputError(f"the {file_type.upper()} format cannot be read here (its reader is not "
+                             "installed); convert the mesh to STL, OBJ, PLY or OFF", name) from None
+        except Exception:  # trimesh raises many kinds (IndexError, KeyError ...): none is worded for users
+            raise InputError(f"cannot be read as a mesh in {file_type.split('_')[0].upper()} format "
+                             "(damaged, truncated, or another format under this name)", name) from None
         faces = getattr(loaded, "faces", None)
         vertices = getattr(loaded, "vertices", None)
         if faces is None or vertices is None or len(faces) == 0:
@@ -223,6 +295,11 @@ def load_obstacles(paths) -> Obstacles:
         V, F = np.asarray(vertices, dtype=float), np.asarray(faces)
         if F.ndim != 2 or F.shape[1] != 3:
             raise InputError("not a triangle mesh", name)
+        if len(F) > MAX_MESH_TRIANGLES:
+            raise InputError(f"obstacle mesh of {len(F):,} triangles, more than the {MAX_MESH_TRIANGLES:,} "
+                             "read; simplify it (decimate) first", name)
+        if len(V) and (F.min() < 0 or F.max() >= len(V)):
+            raise InputError("a face refers to a vertex the mesh does not have", name)
         T = V[F]
         if not np.isfinite(T).all():
             raise InputError("mesh has non-finite coordinates", name)

@@ -156,6 +156,8 @@ def open_input(path: str):
     """The binary stream of ``path`` (``-``: standard input), opened once."""
     source = source_name(path)
     if path == "-":
+        if sys.stdin is None:                 # started with stdin closed (``<&-``)
+            raise UsageError("- (standard input) is closed; give a file name")
         return sys.stdin.buffer
     try:
         return open(path, "rb", buffering=0)

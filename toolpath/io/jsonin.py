@@ -95,6 +95,27 @@ def _element_lines(text: str, key: str | None) -> list[int]:
     return lines
 
 
+class _DuplicateKey(Exception):
+    pass
+
+
+def _unique_keys(pairs):
+    """An object's dict, refusing a repeated key: Python keeps the last silently ({"x": 0, "x": 5})."""
+    doc = dict(pairs)
+    if len(doc) != len(pairs):
+        seen = set()
+        raise _DuplicateKey(next(k for k, _ in pairs if k in seen or seen.add(k)))
+    return doc
+
+
+def _indices(names: list[str], length: int) -> list[int]:
+    """``--columns`` for a list of lists: plain indices from 0 (no "-1" counting from the end, no "٣")."""
+    if not all(re.fullmatch(r"[0-9]{1,9}", c) and int(c) < length for c in names):
+        raise UsageError("--columns for a JSON list of lists takes indices from 0 within the point's "
+                         f"length ({length})")
+    return [int(c) for c in names]
+
+
 def _number(value, source, line, what):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{what} is {_describe(value)}, not a number", source, line)
@@ -113,7 +134,10 @@ def read_json(text: str, source: str, columns: str | None = None,
     try:
         # Integers as floats (float() in C, no Python call): a coordinate needs no exactness, int()
         # refuses 4,300 digits or more, and beyond ±1.8e308 both kinds become inf, refused below.
-        doc = json.loads(text, parse_int=float)
+        doc = json.loads(text, parse_int=float, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as exc:
+        raise InputError(f"the key {_describe(exc.args[0])} appears twice in one object (which one is "
+                         "meant?)", source) from None
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON: {exc.msg}", source, exc.lineno, exc.colno) from None
     except RecursionError:
@@ -121,9 +145,12 @@ def read_json(text: str, source: str, columns: str | None = None,
                          _depth_line(text, MAX_DEPTH)) from None
     key = None
     if isinstance(doc, dict):
-        key = next((k for k in ("waypoints", "points") if k in doc), None)
-        if key is None:
+        keys = [k for k in ("waypoints", "points") if k in doc]
+        if not keys:
             raise InputError('a JSON object must hold the list of points under "waypoints"', source, 1)
+        if len(keys) > 1:
+            raise InputError('the object has both "waypoints" and "points" (which one is meant?)', source, 1)
+        key = keys[0]
         items = doc[key]
     else:
         items = doc
@@ -140,7 +167,11 @@ def read_json(text: str, source: str, columns: str | None = None,
         if fast is not None:
             return Waypoints(fast, np.array(lines, dtype=np.int64), source, None,
                              ("x", "y", "z")[: fast.shape[1]])
-    names = [c.strip() for c in columns.split(",")] if columns else None
+    names = [c.strip() for c in columns.split(",") if c.strip()] if columns else None
+    if names is not None and time_column is None and not 2 <= len(names) <= 3:
+        raise UsageError("--columns takes 2 or 3 columns (x,y or x,y,z)")
+    if time_column is not None and time_column in (names or ("x", "y", "z")):
+        raise UsageError("--time-column names one of the coordinate columns")
     rows, times = [], []
     for k, item in enumerate(items):
         line = lines[k] or None
@@ -158,11 +189,7 @@ def read_json(text: str, source: str, columns: str | None = None,
                 times.append(_number(item[time_column], source, line, f'"{time_column}"'))
         elif isinstance(item, list):
             if names:
-                try:
-                    picked = [item[int(c)] for c in names]
-                except (ValueError, IndexError):
-                    raise UsageError("--columns for a JSON list of lists takes indices from 0 "
-                                     f"within the point's length ({len(item)})") from None
+                picked = [item[i] for i in _indices(names, len(item))]
             else:
                 picked = item
             if not 2 <= len(picked) <= 3:

@@ -31,12 +31,28 @@ def _delimiter_name(delimiter: str | None) -> str:
     return dict(_DELIMITERS).get(delimiter, "whitespace")
 
 
-# What numpy's parser reads as a number (Python's float() also takes "1_0" and non-ASCII digits).
-_NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|infinity|nan)", re.I)
+# What numpy's parser reads as a number: ASCII digits only (``\d`` would take "٣", which numpy refuses).
+_NUMBER = re.compile(r"[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)", re.I)
+_HEX = re.compile(r"[+-]?0[xX][0-9a-fA-F.]+(?:[pP][+-]?[0-9]+)?")
+#: Longest column index read (digits): an index of 5,000 digits is out of range, not an internal error.
+_MAX_INDEX_DIGITS = 9
 
 
 def _is_number(field: str) -> bool:
     return _NUMBER.fullmatch(field.strip()) is not None
+
+
+def _number_elsewhere(field: str) -> bool:
+    """A field that is a number in a notation the reader does not take (Python's float() takes "1_0" and
+    "٣", C's strtod "0x1p3"): as a header name it would silently drop a row the user meant as data."""
+    field = field.strip()
+    if _HEX.fullmatch(field):
+        return True
+    try:
+        float(field)
+    except ValueError:
+        return False
+    return True
 
 
 def _show(field: str) -> str:
@@ -71,19 +87,19 @@ def _choose_columns(names: list[str] | None, first_row: list[str], columns: str 
         token = token.strip()
         if lowered is not None and token.lower() in lowered:
             return lowered.index(token.lower())
-        if re.fullmatch(r"\d+", token):
-            i = int(token)
+        if re.fullmatch(r"[0-9]+", token):
+            i = int(token) if len(token) <= _MAX_INDEX_DIGITS else width
             if i < width:
                 return i
-            raise UsageError(f"--columns: index {i} is out of range: {source} has {width} columns "
-                             "(indices start at 0)")
+            raise UsageError(f"--columns: index {_show(token)[1:-1]} is out of range: {source} has {width} "
+                             "columns (indices start at 0)")
         known = f"; the header names {', '.join(names)}" if names else "; the input has no header, use indices from 0"
         raise UsageError(f"--columns: no column named {token!r} in {source}{known}")
 
     t_index = index_of(time_column) if time_column else None
     if columns:
         picked = [index_of(tok) for tok in columns.split(",") if tok.strip()]
-        if not 1 <= len(picked) <= 3 and time_column is None:
+        if not 2 <= len(picked) <= 3 and time_column is None:
             raise UsageError("--columns takes 2 or 3 columns (x,y or x,y,z)")
     elif lowered is not None and "x" in lowered and "y" in lowered:
         picked = [lowered.index("x"), lowered.index("y")] + ([lowered.index("z")] if "z" in lowered else [])
@@ -131,6 +147,13 @@ def _layout(text: str, source: str, columns, time_column):
         raise InputError(f"the first row mixes numbers and words: field {k + 1} {_show(fields[k])} is "
                          "not a number (a header row has no numbers)", source, first_no, k + 1)
     if words:
+        hidden = next((k for k, f in enumerate(fields) if _number_elsewhere(f)), None)
+        if hidden is not None:
+            # "0x0,0x0" or "1_0,5": not a header a person writes, and read so the first waypoint is lost.
+            raise InputError(f"the first row's field {hidden + 1} {_show(fields[hidden])} is a number in a "
+                             "notation not read here (hexadecimal, digit separators, non-ASCII digits); "
+                             "write plain decimal numbers, or words in a header row", source, first_no,
+                             hidden + 1)
         names = fields
         try:
             data_no, data_line = next(rows)
