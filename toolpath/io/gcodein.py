@@ -49,6 +49,7 @@ MAX_LINE = 252
 #: an arc whose radii differ by more than 100 times this, or by more than this and 0.1 % of the radius.
 RADIUS_TOLERANCE = {"mm": 0.001, "in": 0.00004}
 RADIUS_RELATIVE = 0.001
+_INF = float("inf")
 _ARC_STEP = np.pi / 32        # linearized arcs: a chord per 5.6° (deviation ≤ 0.4 % of the radius)
 
 
@@ -78,7 +79,10 @@ def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
         raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
     found = _WORD.findall(text)
     if not _WORD.sub("", text).strip():        # the common case: nothing but words
-        return [(letter.upper(), float(value)) for letter, value in found]
+        words = [(letter.upper(), float(value)) for letter, value in found]
+        if any(abs(v) == _INF for _, v in words):
+            _refuse_infinite(words, source, lineno)
+        return words
     words, pos = [], 0
     for m in _WORD.finditer(text):
         gap = text[pos:m.start()].strip()
@@ -89,7 +93,15 @@ def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
     rest = text[pos:].strip()
     if rest:
         raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
+    if any(abs(v) == _INF for _, v in words):
+        _refuse_infinite(words, source, lineno)
     return words
+
+
+def _refuse_infinite(words, source: str, lineno: int) -> None:
+    """A number of 309 digits or more is infinite as a double: no machine position, feed or time."""
+    letter = next(a for a, v in words if abs(v) == _INF)
+    raise InputError(f"the {letter} word's number is beyond the range of a double (±1.8e308)", source, lineno)
 
 
 def _check_radii(start, end, centre, units: str | None, source: str, lineno: int) -> None:
@@ -180,12 +192,19 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
     saw_z = False
     runs: list[list] = []         # each: list of (point, line) of consecutive feed moves
     current: list | None = None
+    percent, ended = False, False     # an opening "%" (LinuxCNC: the program then ends at the next one)
     for lineno, raw in _lines(text):
         if len(raw) > MAX_LINE:
             raise InputError(f"line longer than {MAX_LINE} characters (LinuxCNC: command too long)",
                              source, lineno)
         text_line = strip_comments(raw, source, lineno)
-        if not text_line or text_line == "%":
+        if not text_line:
+            continue
+        if text_line == "%":
+            if percent:
+                ended = True
+                break                 # the closing "%": what follows is not run
+            percent = True
             continue
         if _O_WORD.match(text_line):
             raise InputError("O-word subroutines and control flow are not read; expand the program "
@@ -234,6 +253,9 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
                                  "centre-format G2/G3 arcs", source, lineno)
             else:
                 raise InputError(f"unsupported G{g:g}", source, lineno)
+        if 4 in gs and not seen.get("P", -1) >= 0:
+            raise InputError("G4 needs P (the dwell in seconds, zero or more): LinuxCNC refuses it", source,
+                             lineno)
         if sum(g in (20, 21) for g in gs) > 1 or sum(g in (90, 91) for g in gs) > 1:
             raise InputError("contradictory modal words on one line (G20/G21 or G90/G91)", source, lineno)
         if new_motion is not None:
@@ -286,6 +308,9 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
             pos = target
         if ended:
             break
+    if percent and not ended:
+        raise InputError("the program opens with '%' but has no closing '%' or M2/M30 (LinuxCNC: file ended "
+                         "with no percent sign)", source)
     runs = [_trim(r) for r in runs]
     runs = [r for r in runs if len(r) >= 2]
     if not runs:

@@ -34,10 +34,12 @@ import math
 
 import numpy as np
 
+from toolpath.errors import InputError
 from toolpath.motion import program as prog
 from toolpath.motion.machine import Machine
 
 __all__ = ["ARC_ANGULAR_TRAVEL_EPSILON", "arc_segments", "BLOCK_BUFFER_SIZE", "blocks", "DWELL_TIME_STEP", "expand",
+           "MAX_ARC_SEGMENTS",
            "junction_speed_sqr", "LOOKAHEAD", "MINIMUM_FEED_RATE", "MINIMUM_JUNCTION_SPEED", "simulate", "trapezoid"]
 
 BLOCK_BUFFER_SIZE = 16
@@ -46,6 +48,7 @@ MINIMUM_FEED_RATE = 1.0 / 60           # mm/s (config.h: 1 mm/min)
 MINIMUM_JUNCTION_SPEED = 0.0           # mm/s (config.h)
 DWELL_TIME_STEP = 0.050                # s (config.h)
 ARC_ANGULAR_TRAVEL_EPSILON = 5e-7      # rad (config.h)
+MAX_ARC_SEGMENTS = 65535               # mc_arc's uint16_t segments
 
 
 def arc_segments(angular_travel, radius, tolerance):
@@ -60,8 +63,13 @@ def arc_segments(angular_travel, radius, tolerance):
     39
     """
     angular_travel, radius = np.asarray(angular_travel, float), np.asarray(radius, float)
-    return np.floor(np.abs(0.5 * angular_travel * radius) /
-                    np.sqrt(tolerance * (2 * radius - tolerance))).astype(np.int64)
+    # r < e/2: no chord has sagitta e, mc_arc's count is NaN and the arc one straight line (0 segments).
+    half_chord = np.sqrt(np.maximum(tolerance * (2 * radius - tolerance), 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n = np.floor(np.abs(0.5 * angular_travel * radius) / half_chord)
+    # Counted in a uint16_t (Grbl and Marlin): more than MAX_ARC_SEGMENTS are kept as that + 1, refused
+    # by expand (the controller's count would wrap), never allocated.
+    return np.where(half_chord > 0, np.minimum(n, MAX_ARC_SEGMENTS + 1), 0).astype(np.int64)
 
 
 def _arc_points(start, end, centre, plane, cw, turns, tolerance):
@@ -120,6 +128,9 @@ def expand(moves: prog.Moves, machine: Machine):
         k = motion[i]
         pts, n = _arc_points(moves.start[k], moves.end[k], moves.centre[k], moves.plane[k],
                              kind[k] == prog.CW, moves.turns[k], tol)
+        if n > MAX_ARC_SEGMENTS:
+            raise InputError(f"an arc {machine.controller} would split into more than {MAX_ARC_SEGMENTS:,} "
+                             "chords (its count is 16-bit and would wrap)", moves.source, int(moves.line[k]))
         arcs[i] = pts
         counts[i] = len(pts)
         if inverse[i] and n:

@@ -24,12 +24,16 @@ import numpy as np
 from toolpath.errors import InputError
 from toolpath.io.gcodein import read_words, strip_comments
 
-__all__ = ["KIND_NAMES", "MM_PER_INCH", "Moves", "read_program"]
+__all__ = ["KIND_NAMES", "MAX_TURNS", "MAX_WORD", "MM_PER_INCH", "Moves", "read_program"]
 
 RAPID, LINE, CW, CCW, DWELL, SYNC, SPLINE = 0, 1, 2, 3, 4, 5, 6
 KIND_NAMES = {RAPID: "rapid", LINE: "line", CW: "arc", CCW: "arc", DWELL: "dwell", SYNC: "stop",
               SPLINE: "spline"}
 MM_PER_INCH = 25.4
+#: Largest axis, centre or radius word timed (as the waypoint readers' bound: lengths squared stay finite).
+MAX_WORD = 1e60
+#: Most full turns (P) of one arc timed.
+MAX_TURNS = 1_000_000
 
 _HARMLESS_G = {17, 18, 19, 20, 21, 40, 49, 54, 55, 56, 57, 58, 59, 59.1, 59.2, 59.3, 61, 61.1, 64, 80, 90,
                91, 90.1, 91.1, 93, 94, 43.1, 97, 98, 99, 8, 7}
@@ -104,9 +108,15 @@ def read_program(text: str, source: str = "<input>") -> Moves:
     blend = math.inf
     mirror = None                   # after a G5: the next G5's first control point if it gives no I J
     rows: list[tuple] = []
+    percent = False                 # an opening "%": the program ends at the next one (LinuxCNC)
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = strip_comments(raw, source, lineno)
-        if not line or line == "%":
+        if not line:
+            continue
+        if line == "%":
+            if percent:
+                break
+            percent = True
             continue
         words = read_words(line, source, lineno)
         seen: dict[str, float] = {}
@@ -119,6 +129,9 @@ def read_program(text: str, source: str = "<input>") -> Moves:
                 ms.append(value)
             elif letter in seen:
                 raise InputError(f"the word {letter} appears twice on one line", source, lineno)
+            elif letter in "XYZIJKRPQ" and abs(value) > MAX_WORD:
+                raise InputError(f"{letter}{value:g}: beyond the magnitude timed ({MAX_WORD:g}; its squares "
+                                 "would overflow)", source, lineno)
             else:
                 seen[letter] = value
         new_motion, dwell_here = None, False
@@ -183,7 +196,7 @@ def read_program(text: str, source: str = "<input>") -> Moves:
             motion = new_motion
         axes = [k for k, a in enumerate("XYZ") if a in seen]
         spline_words = motion == SPLINE and any(k in seen for k in "IJPQ")
-        if (axes or spline_words) and not dwell_here:
+        if axes or (spline_words and not dwell_here):   # G4 P1 X5: the dwell, then the move (rs274)
             if motion is None:
                 raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
             target = list(pos)
@@ -227,6 +240,8 @@ def _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source, l
         p = seen["P"]
         if p != int(p) or p < 1:
             raise InputError(f"P{p:g} on an arc must be a whole number of turns, 1 or more", source, lineno)
+        if p > MAX_TURNS:
+            raise InputError(f"P{p:g} on an arc: more than {MAX_TURNS:,} turns is not timed", source, lineno)
         turns = int(p) - 1
     if "R" in seen:
         # Radius format, as Grbl's gcode.c and the NIST RS274 interpreter solve it: the centre on the
