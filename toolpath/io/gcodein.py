@@ -80,7 +80,7 @@ def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
     found = _WORD.findall(text)
     if not _WORD.sub("", text).strip():        # the common case: nothing but words
         words = [(letter.upper(), float(value)) for letter, value in found]
-        if any(abs(v) == _INF for _, v in words):
+        if len(text) > 308 and any(abs(v) == _INF for _, v in words):   # 309 digits make a double inf
             _refuse_infinite(words, source, lineno)
         return words
     words, pos = [], 0
@@ -93,7 +93,7 @@ def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
     rest = text[pos:].strip()
     if rest:
         raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
-    if any(abs(v) == _INF for _, v in words):
+    if len(text) > 308 and any(abs(v) == _INF for _, v in words):
         _refuse_infinite(words, source, lineno)
     return words
 
@@ -256,7 +256,7 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
         if 4 in gs and not seen.get("P", -1) >= 0:
             raise InputError("G4 needs P (the dwell in seconds, zero or more): LinuxCNC refuses it", source,
                              lineno)
-        if sum(g in (20, 21) for g in gs) > 1 or sum(g in (90, 91) for g in gs) > 1:
+        if len(gs) > 1 and (sum(g in (20, 21) for g in gs) > 1 or sum(g in (90, 91) for g in gs) > 1):
             raise InputError("contradictory modal words on one line (G20/G21 or G90/G91)", source, lineno)
         if new_motion is not None:
             motion = new_motion
