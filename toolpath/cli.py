@@ -30,6 +30,13 @@ __all__ = ["Group", "check", "clearance_options", "cli", "input_options", "main"
 class Group(click.Group):
     """Maps :class:`ToolpathError` to its exit code with a one-line message, never a traceback."""
 
+    def main(self, *args, **kwargs):
+        try:
+            return super().main(*args, **kwargs)
+        except ToolpathError as exc:      # raised outside a command: writing --help or --version
+            click.echo(f"toolpath: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
@@ -46,7 +53,7 @@ class Group(click.Group):
             ctx.exit(1)
         except OSError as exc:
             if exc.filename is None or os.environ.get("TOOLPATH_DEBUG"):
-                raise
+                return self._internal_error(ctx, exc)
             # A file the system refused us (rights, a full disk, a vanished directory): the user's to fix.
             click.echo(f"toolpath: error: {exc.filename}: {(exc.strerror or 'cannot use it').lower()}",
                        err=True)
@@ -54,11 +61,15 @@ class Group(click.Group):
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
         except Exception as exc:  # a bug: say so plainly; the traceback only on request
-            if os.environ.get("TOOLPATH_DEBUG"):
-                raise
-            click.echo(f"toolpath: internal error (a bug, please report it): "
-                       f"{type(exc).__name__}: {exc}", err=True)
-            ctx.exit(1)
+            return self._internal_error(ctx, exc)
+
+    @staticmethod
+    def _internal_error(ctx, exc):
+        if os.environ.get("TOOLPATH_DEBUG"):
+            raise exc
+        click.echo(f"toolpath: internal error (a bug, please report it): "
+                   f"{type(exc).__name__}: {exc}", err=True)
+        ctx.exit(1)
 
 
 def input_options(f):
@@ -282,8 +293,10 @@ def plot(ctx, input, output, to, input_format, columns, alpha, closed, merge_tol
 
 def main():
     from toolpath.io.output import guard_std_streams, install_signal_handlers
+    from toolpath.io.stdstreams import protect_std_streams
     guard_std_streams()           # before anything opens a file: 0, 1, 2 must not be handed out
-    install_signal_handlers()     # SIGINT/TERM/HUP: temporary files removed, exit 128 + signal
+    protect_std_streams()         # a failing stdout is exit 2 (a closed pipe: 0), a failing stderr silent
+    install_signal_handlers()     # SIGINT/TERM/HUP/...: temporary files removed, exit 128 + signal
     _single_threaded_blas()
     cli(prog_name="toolpath")
 

@@ -114,9 +114,12 @@ def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
     naming ``rate`` for a rate that is not positive, or that gives more than :data:`MAX_ROWS` rows)."""
     if not (rate > 0 and np.isfinite(rate)):
         raise ValueError(f"rate must be a positive number, got {rate}")
-    n = int(np.floor((t1 - t0) * rate * (1 + 1e-12))) + 1
-    if n > MAX_ROWS:
-        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {n} rows, more than {MAX_ROWS}")
+    count = np.floor(float(t1 - t0) * float(rate) * (1 + 1e-12)) + 1     # a float: 1e308 overflows to inf
+    if not count <= MAX_ROWS:
+        rows = int(count) if np.isfinite(count) else "endless"
+        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {rows} rows, more than "
+                         f"{MAX_ROWS}")
+    n = int(count)
     tau = t0 + np.arange(n) / rate
     tau = tau[tau <= t1]
     if tau[-1] < t1 and (t1 - tau[-1]) > 1e-9 / rate:

@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 
 import click
 import numpy as np
 
 from toolpath.curve import Curve
-from toolpath.errors import UsageError
+from toolpath.errors import InputError, UsageError
 from toolpath.gcode.dialects import DIALECT_NAMES
 from toolpath.gcode.settings import GcodeSettings
 from toolpath.gcode.writer import check_safe_z_reach
+from toolpath.io.optionfile import read_option_text
 
 __all__ = ["check_before_planning", "GCODE_EXTENSIONS", "gcode_options", "is_gcode_path", "NAMES", "parse_envelope",
            "read_text_options", "scale_curves", "settings_from", "write_gcode_output", "write_timed_output"]
@@ -83,15 +85,44 @@ def parse_envelope(text: str | None):
     return tuple(parts)
 
 
-def _read(path, option):
-    from toolpath.io.output import read_option_text
-    return read_option_text(path, option)
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f]")
+_PROGRAM_END = re.compile(r"M0*(?:2|30)(?![0-9.])")
+_COMMENTS = re.compile(r"\([^)]*\)?|;.*")
+
+
+def _gcode_text(text: str, path: str, option: str) -> str:
+    """``text`` of ``option``, refused (exit 3, file:line) where it would break the program around it: a
+    control character (a controller stops on it), a ``%`` line (it delimits a whole program) and, in the
+    preamble, M2/M30 (the program would end before the tool path, which then never runs)."""
+    for lineno, line in enumerate(text.split("\n"), 1):
+        bad = _CONTROL.search(line)
+        if bad:
+            raise InputError(f"{option}: control character 0x{ord(bad.group()):02x}; G-code is plain text",
+                             path, lineno)
+        if line.strip() == "%":
+            raise InputError(f"{option}: a '%' line delimits a whole program; drop it", path, lineno)
+        code = _COMMENTS.sub("", line).replace(" ", "").replace("\t", "").upper()
+        if option == "--preamble" and _PROGRAM_END.search(code):
+            raise InputError(f"{option}: {line.strip()!r} ends the program before the tool path; drop it "
+                             "(the program ends with M2 after the postamble)", path, lineno)
+    return text
+
+
+def _read(opts: dict, name: str):
+    """The text of --preamble or --postamble, read once (a FIFO or ``<(…)`` cannot be read twice)."""
+    path, option = opts.get(name), "--" + name
+    if path is None:
+        return None
+    cache = opts.setdefault("_texts", {})
+    if name not in cache:
+        cache[name] = _gcode_text(read_option_text(path, option), path, option)
+    return cache[name]
 
 
 def read_text_options(opts: dict) -> None:
     """Read --preamble and --postamble once up front, so a bad one is refused before any work."""
-    _read(opts["preamble"], "--preamble")
-    _read(opts["postamble"], "--postamble")
+    _read(opts, "preamble")
+    _read(opts, "postamble")
 
 
 def settings_from(opts: dict, tolerance, decimals, input_units: str | None, header: dict):
@@ -108,8 +139,8 @@ def settings_from(opts: dict, tolerance, decimals, input_units: str | None, head
         header.setdefault("defaults", []).append("tolerance")
     return GcodeSettings(dialect=opts["dialect"], units=units, decimals=decimals, feed=opts["feed"],
                          plunge_feed=opts["plunge_feed"], safe_z=opts["safe_z"],
-                         line_numbers=opts["line_numbers"], preamble=_read(opts["preamble"], "--preamble"),
-                         postamble=_read(opts["postamble"], "--postamble"), spindle=opts["spindle"],
+                         line_numbers=opts["line_numbers"], preamble=_read(opts, "preamble"),
+                         postamble=_read(opts, "postamble"), spindle=opts["spindle"],
                          tolerance=tolerance,
                          motion="arcs" if opts["arcs"] else "splines" if opts["splines"] else "lines",
                          envelope=parse_envelope(opts["envelope"]), header=header)

@@ -15,9 +15,9 @@ transaction:
    between that can fail for lack of room or rights; any failure before it (or :meth:`Outputs.abort`)
    removes every temporary file and leaves every existing file as it was, byte for byte.
 
-Temporary files are also removed when the process is stopped by SIGINT, SIGTERM or SIGHUP
-(:func:`install_signal_handlers`, command line only): it then exits ``128 + signal`` (130 for SIGINT)
-with one line on stderr.
+Temporary files are also removed when the process is stopped by SIGINT, SIGTERM, SIGHUP or any other
+signal that would end it (:data:`SIGNALS`; :func:`install_signal_handlers`, command line only): it then
+exits ``128 + signal`` (130 for SIGINT) with one line on stderr.
 """
 
 from __future__ import annotations
@@ -30,10 +30,10 @@ import stat
 import sys
 import tempfile
 
-from toolpath.errors import InputError, UsageError
+from toolpath.errors import UsageError
 
-__all__ = ["CLOSED_STD", "Output", "Outputs", "STDOUT", "atomic_output", "guard_std_streams",
-           "install_signal_handlers", "read_option_text", "require_stdin"]
+__all__ = ["CLOSED_STD", "Output", "Outputs", "SIGNALS", "STDOUT", "atomic_output", "guard_std_streams",
+           "install_signal_handlers", "path_problem", "remove_temporaries", "require_stdin"]
 
 STDOUT = "-"
 
@@ -41,7 +41,12 @@ STDOUT = "-"
 _LIVE: set[str] = set()
 #: Standard streams that were closed when the command started (they now hold /dev/null).
 CLOSED_STD: set[int] = set()
-_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name))
+#: Every signal whose default action ends the process and that a handler can catch: any of them would
+#: otherwise leave the temporary files behind. Not SIGPIPE (Python ignores it, so that a closed pipe is an
+#: EPIPE error, handled where stdout is written), nor the faults (SIGSEGV ...: a handler cannot return).
+SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1",
+                                                    "SIGUSR2", "SIGALRM", "SIGVTALRM", "SIGPROF", "SIGXCPU",
+                                                    "SIGPOLL", "SIGPWR") if hasattr(signal, name))
 
 
 class _State:
@@ -50,7 +55,7 @@ class _State:
     committed = False     # some output was renamed into place
 
 
-def _path_problem(exc: OSError) -> str:
+def path_problem(exc: OSError) -> str:
     """What an OSError met on an output path means, in a user's words."""
     return {errno.ELOOP: "too many levels of symbolic links (a symlink loop?)",
             errno.ENAMETOOLONG: "the name is too long",
@@ -113,7 +118,7 @@ class Output:
             except BrokenPipeError:
                 raise                      # the reader went away: the command line says nothing
             except OSError as exc:
-                raise UsageError(f"standard output: cannot write ({_path_problem(exc)})") from None
+                raise UsageError(f"standard output: cannot write ({path_problem(exc)})") from None
             return
         fd, self._fd = self._fd, None
         try:
@@ -121,7 +126,7 @@ class Output:
                            newline=None if self.binary else "\n") as stream:
                 yield stream
         except OSError as exc:             # a full disk, a quota, an I/O error while writing
-            raise UsageError(f"{self.path}: cannot write ({_path_problem(exc)})") from None
+            raise UsageError(f"{self.path}: cannot write ({path_problem(exc)})") from None
 
 
 class Outputs:
@@ -183,12 +188,24 @@ class Outputs:
             return out
         if path.endswith(os.sep) or (os.altsep and path.endswith(os.altsep)):
             raise UsageError(f"{path}: names a directory (it ends with '{path[-1]}'); give a file name")
+        if os.path.basename(path) in (".", ".."):
+            raise UsageError(f"{path}: names a directory; give a file name")
+        # The directory as the kernel resolves it: realpath below is lexical where a part is missing
+        # (`nodir/../x.csv` would become `x.csv`, a name open() refuses).
+        given_dir = os.path.dirname(path) or "."
+        try:
+            if not stat.S_ISDIR(os.stat(given_dir).st_mode):
+                raise UsageError(f"{path}: {given_dir} is not a directory")
+        except FileNotFoundError:
+            raise UsageError(f"{path}: the directory {given_dir} does not exist") from None
+        except OSError as exc:
+            raise UsageError(f"{path}: {path_problem(exc)}") from None
         try:
             st = os.stat(path)             # follows links: the file that would be replaced
         except FileNotFoundError:
             st = None
         except OSError as exc:
-            raise UsageError(f"{path}: {_path_problem(exc)}") from None
+            raise UsageError(f"{path}: {path_problem(exc)}") from None
         target = os.path.realpath(path)
         if st is not None:
             if stat.S_ISDIR(st.st_mode):
@@ -211,7 +228,7 @@ class Outputs:
         except FileNotFoundError:
             raise UsageError(f"{path}: the directory {directory} does not exist") from None
         except OSError as exc:
-            raise UsageError(f"{path}: {_path_problem(exc)}") from None
+            raise UsageError(f"{path}: {path_problem(exc)}") from None
         if not stat.S_ISDIR(dst.st_mode):
             raise UsageError(f"{path}: {directory} is not a directory")
         if not os.access(directory, os.W_OK | os.X_OK):
@@ -223,7 +240,7 @@ class Outputs:
             try:
                 out._fd, out.tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=directory)
             except OSError as exc:
-                raise UsageError(f"{path}: cannot write here ({_path_problem(exc)})") from None
+                raise UsageError(f"{path}: cannot write here ({path_problem(exc)})") from None
             _LIVE.add(out.tmp)
         self.outputs.append(out)
         return out
@@ -261,7 +278,7 @@ class Outputs:
                             os.chown(o.tmp, old.st_uid, old.st_gid)
         except OSError as exc:
             self.abort()
-            raise UsageError(f"{o.path}: cannot write ({_path_problem(exc)})") from None
+            raise UsageError(f"{o.path}: cannot write ({path_problem(exc)})") from None
         with _critical():                 # all renames, or a signal waits until they are done
             for o in files:
                 if not o.written:
@@ -270,7 +287,7 @@ class Outputs:
                     os.replace(o.tmp, o.target)
                 except OSError as exc:
                     self.abort()
-                    raise UsageError(f"{o.path}: cannot replace it ({_path_problem(exc)})") from None
+                    raise UsageError(f"{o.path}: cannot replace it ({path_problem(exc)})") from None
                 _LIVE.discard(o.tmp)
                 o.tmp = None
                 _State.committed = True
@@ -320,23 +337,6 @@ def atomic_output(path, binary: bool = False):
             yield stream
 
 
-def read_option_text(path: str | None, option: str) -> str | None:
-    """The UTF-8 text of a file given to ``option`` (e.g. ``--preamble``); errors name the file."""
-    if path is None:
-        return None
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-    except OSError as exc:
-        raise UsageError(f"{path}: cannot read {option} ({_path_problem(exc)})") from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        raise InputError(f"{option}: not UTF-8 text (byte 0x{data[exc.start]:02x}); save it as UTF-8",
-                         path, line) from None
-
-
 # --- signals ------------------------------------------------------------------------------------
 
 @contextlib.contextmanager
@@ -364,10 +364,7 @@ def _stop(signum: int) -> None:
 
     ``os._exit``: no unwinding through code that may be in the middle of anything, and no waiting for a
     sampling thread to finish its window."""
-    for tmp in list(_LIVE):
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-    _LIVE.clear()
+    remove_temporaries()
     name = signal.Signals(signum).name
     text = (f"toolpath: stopped by {name}" +
             ("" if _State.committed else "; no output file was written or changed") + "\n")
@@ -378,11 +375,20 @@ def _stop(signum: int) -> None:
     os._exit(128 + signum)
 
 
+def remove_temporaries() -> None:
+    """Remove every temporary file of this process not yet renamed (before an immediate exit)."""
+    for tmp in list(_LIVE):
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+    _LIVE.clear()
+
+
 def install_signal_handlers() -> None:
-    """Clean up temporary files on SIGINT, SIGTERM and SIGHUP (the command line calls this).
+    """Clean up temporary files on every terminating signal (:data:`SIGNALS`; the command line calls
+    this).
 
     A signal ignored when the command started stays ignored (``nohup``, a shell's background job)."""
-    for sig in _SIGNALS:
+    for sig in SIGNALS:
         if signal.getsignal(sig) is signal.SIG_IGN:
             continue
         signal.signal(sig, _on_signal)

@@ -16,7 +16,6 @@ impossible (a negative speed, text where a number belongs) is an :class:`InputEr
 
 from __future__ import annotations
 
-import math
 import os
 import re
 from dataclasses import dataclass, replace
@@ -24,6 +23,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from toolpath.errors import InputError, UsageError
+from toolpath.motion.machine_values import in_range as _in_range
+from toolpath.motion.machine_values import number as _number
+from toolpath.motion.machine_values import positive as _positive
 
 __all__ = ["AXES", "CONTROLLERS", "FACTORY", "GRBL", "LINUXCNC", "load_machine", "Machine", "MACHINE_NAMES",
            "MARLIN", "TOML_KEYS"]
@@ -174,8 +176,8 @@ def load_machine(spec: str) -> Machine:
     if not os.path.exists(spec):
         raise UsageError(f"--machine {spec!r}: neither a controller ({', '.join(MACHINE_NAMES)}) "
                          f"nor an existing file")
-    from toolpath.io import read_text
-    text = read_text(spec)
+    from toolpath.io.optionfile import read_option_text
+    text = read_option_text(spec, "--machine")
     kind = _sniff(spec, text)
     if kind == "grbl":
         return _read_grbl(text, spec)
@@ -204,23 +206,6 @@ def _sniff(path: str, text: str) -> str:
         return "toml"
     raise InputError("empty machine profile (expected a Grbl $$ dump, a LinuxCNC INI or a TOML file)",
                      path, 1)
-
-
-def _number(text: str, path: str, line: int, what: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"{what}: {text.strip()!r} is not a number", path, line) from None
-    if not math.isfinite(value):
-        raise InputError(f"{what}: {text.strip()!r} is not a finite number", path, line)
-    return value
-
-
-def _positive(value: float, path: str, line: int, what: str, zero_ok: bool = False) -> float:
-    if value < 0 or (value == 0 and not zero_ok):
-        need = "zero or more" if zero_ok else "more than zero"
-        raise InputError(f"{what} must be {need}, got {value:g}", path, line)
-    return value
 
 
 # Grbl settings the planner uses: number -> (Machine field, axis or None, scale to mm and s, zero allowed).
@@ -260,6 +245,7 @@ def _read_grbl(text: str, path: str) -> Machine:
         key, axis, scale, zero_ok = _GRBL_KEYS[number]
         value = _positive(_number(m.group(2), path, lineno, _GRBL_NAMES[number]) * scale, path, lineno,
                           _GRBL_NAMES[number], zero_ok)
+        value = _in_range(key, value / scale, path, lineno, _GRBL_NAMES[number], scale)
         if axis is None:
             fields[key] = value
         else:
@@ -297,12 +283,14 @@ def _read_ini(text: str, path: str) -> Machine:
     if not any(s.startswith(("AXIS_", "JOINT_", "TRAJ")) for s, _ in values):
         raise InputError("no [AXIS_X], [JOINT_0] or [TRAJ] section: not a LinuxCNC INI", path, 1)
 
-    def get(section, key):
+    def get(section, key, field=None, unit_scale=1.0):
+        """The setting's value in mm and s (``unit_scale``: to mm and s), checked against RANGES."""
         if (section, key) not in values:
             return None
         text_value, lineno = values[(section, key)]
-        return _positive(_number(text_value, path, lineno, f"[{section}] {key}"), path, lineno,
-                         f"[{section}] {key}")
+        what = f"[{section}] {key}"
+        value = _positive(_number(text_value, path, lineno, what), path, lineno, what)
+        return _in_range(field, value, path, lineno, what, unit_scale) if field else value * unit_scale
 
     scale = 1.0
     if ("TRAJ", "LINEAR_UNITS") in values:
@@ -314,30 +302,35 @@ def _read_ini(text: str, path: str) -> Machine:
             scale = 25.4
         else:
             raise InputError(f"[TRAJ] LINEAR_UNITS: {units!r} is not mm or inch", path, lineno)
-    coords = values.get(("TRAJ", "COORDINATES"), ("X Y Z", 0))[0].upper().replace(",", " ").split()
-    vmax, amax = [], []
+    coords_text, coords_line = values.get(("TRAJ", "COORDINATES"), ("X Y Z", 0))
+    coords = coords_text.upper().replace(",", " ").split()
+    if not any(axis in coords for axis in AXES):
+        raise InputError(f"[TRAJ] COORDINATES = {coords_text!r} names none of X, Y, Z", path,
+                         coords_line or 1)
+    vmax, amax = {}, {}
     for axis in AXES:
-        v = get(f"AXIS_{axis}", "MAX_VELOCITY")
-        a = get(f"AXIS_{axis}", "MAX_ACCELERATION")
+        v = get(f"AXIS_{axis}", "MAX_VELOCITY", "vmax", scale)
+        a = get(f"AXIS_{axis}", "MAX_ACCELERATION", "amax", scale)
         if (v is None or a is None) and axis in coords:
             joint = f"JOINT_{coords.index(axis)}"      # trivkins: joint i drives the i-th coordinate
-            v = get(joint, "MAX_VELOCITY") if v is None else v
-            a = get(joint, "MAX_ACCELERATION") if a is None else a
+            v = get(joint, "MAX_VELOCITY", "vmax", scale) if v is None else v
+            a = get(joint, "MAX_ACCELERATION", "amax", scale) if a is None else a
         if axis not in coords and (v is None or a is None):
-            v, a = vmax[0], amax[0]                    # a machine without this axis: never used
+            continue                                   # a machine without this axis: filled below
         if v is None or a is None:
             missing = "MAX_VELOCITY" if v is None else "MAX_ACCELERATION"
             raise InputError(f"no {missing} for axis {axis} (in [AXIS_{axis}] or its [JOINT_n])", path, 1)
-        vmax.append(v * scale)
-        amax.append(a * scale)
-    path_v = get("TRAJ", "MAX_LINEAR_VELOCITY")
-    path_a = get("TRAJ", "MAX_LINEAR_ACCELERATION")
-    servo = get("EMCMOT", "SERVO_PERIOD")
-    override = get("DISPLAY", "MAX_FEED_OVERRIDE")
+        vmax[axis], amax[axis] = v, a
+    first = next(axis for axis in AXES if axis in vmax)
+    vmax = [vmax.get(axis, vmax[first]) for axis in AXES]   # an axis the machine lacks is never used
+    amax = [amax.get(axis, amax[first]) for axis in AXES]
+    path_v = get("TRAJ", "MAX_LINEAR_VELOCITY", "path_vmax", scale)
+    path_a = get("TRAJ", "MAX_LINEAR_ACCELERATION", "path_amax", scale)
+    servo = get("EMCMOT", "SERVO_PERIOD", "cycle_time", 1e-9)
+    override = get("DISPLAY", "MAX_FEED_OVERRIDE", "max_feed_override")
     return replace(LINUXCNC, name=os.path.basename(path), source=f"LinuxCNC INI {path}", vmax=vmax, amax=amax,
-                   path_vmax=None if path_v is None else path_v * scale,
-                   path_amax=None if path_a is None else path_a * scale,
-                   cycle_time=LINUXCNC.cycle_time if servo is None else servo * 1e-9,
+                   path_vmax=path_v, path_amax=path_a,
+                   cycle_time=LINUXCNC.cycle_time if servo is None else servo,
                    max_feed_override=1.0 if override is None else override)
 
 
@@ -371,6 +364,17 @@ def _toml_line(text: str, key: str) -> int:
     return text[: m.start()].count("\n") + 1 if m else 1
 
 
+def _toml_error(exc, text: str, path: str):
+    """The parser's error as an InputError at its line and column."""
+    m = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
+    at_end = "(at end of document)" in str(exc)
+    msg = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc)) or "invalid TOML"
+    line = int(m.group(1)) if m else (max(1, len(text.rstrip("\n").splitlines())) if at_end else 1)
+    raise InputError(f"not a Grbl $$ dump, a LinuxCNC INI or valid TOML: {msg}"
+                     f"{' at the end of the file' if at_end else ''}", path, line,
+                     int(m.group(2)) if m else None) from None
+
+
 def _read_toml(text: str, path: str) -> Machine:
     try:
         import tomllib
@@ -379,13 +383,11 @@ def _read_toml(text: str, path: str) -> Machine:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
-        at_end = "(at end of document)" in str(exc)
-        msg = re.sub(r"\s*\(at (line \d+, column \d+|end of document)\)", "", str(exc)) or "invalid TOML"
-        line = int(m.group(1)) if m else (max(1, len(text.rstrip("\n").splitlines())) if at_end else 1)
-        raise InputError(f"not a Grbl $$ dump, a LinuxCNC INI or valid TOML: {msg}"
-                         f"{' at the end of the file' if at_end else ''}", path, line,
-                         int(m.group(2)) if m else None) from None
+        _toml_error(exc, text, path)
+    except ValueError:                    # int() of thousands of digits, inside the parser
+        m = re.search(r"\d{4000,}", text)
+        raise InputError("an integer of thousands of digits; not a machine setting", path,
+                         text[: m.start()].count("\n") + 1 if m else 1) from None
     if "machine" in data and isinstance(data["machine"], dict) and len(data) == 1:
         data = data["machine"]                     # a [machine] table holding everything is fine too
     for key in data:
@@ -415,15 +417,17 @@ def _read_toml(text: str, path: str) -> Machine:
             for item in items:
                 if isinstance(item, bool) or not isinstance(item, (int, float)):
                     raise InputError(f"{key}: {item!r} is not a number", path, line)
-                nums.append(_positive(_number(str(item), path, line, key), path, line, key))
-            nums = [n * scale for n in nums] if key in _LENGTHS else nums
+                field = _TOML_FIELD.get(key, key)
+                nums.append(_in_range(field, _positive(_number(item, path, line, key), path, line, key),
+                                      path, line, key, scale if key in _LENGTHS else 1.0))
             fields[_TOML_FIELD.get(key, key)] = nums
         else:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"{key}: {value!r} is not a number", path, line)
-            v = _positive(_number(str(value), path, line, key), path, line, key,
+            v = _positive(_number(value, path, line, key), path, line, key,
                           zero_ok=key == "junction_deviation")
-            fields[_TOML_FIELD.get(key, key)] = v * scale if key in _LENGTHS else v
+            field = _TOML_FIELD.get(key, key)
+            fields[field] = _in_range(field, v, path, line, key, scale if key in _LENGTHS else 1.0)
     if base is None:
         for key in ("max_velocity", "max_acceleration"):
             if key not in data:

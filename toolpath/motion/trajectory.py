@@ -24,9 +24,12 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
     rate = float(rate)
     if not (rate > 0 and np.isfinite(rate)):
         raise ValueError(f"the rate must be a positive number of samples per second, got {rate:g}")
-    n = int(np.floor(duration * rate * (1 + 1e-12))) + 1
-    if n > MAX_ROWS:
-        raise ValueError(f"a rate of {rate:g} Hz over {duration:g} s gives {n} rows, more than {MAX_ROWS}")
+    count = np.floor(float(duration) * rate * (1 + 1e-12)) + 1     # a float: 1e308 Hz overflows to inf
+    if not count <= MAX_ROWS:
+        rows = int(count) if np.isfinite(count) else "endless"
+        raise ValueError(f"a rate of {rate:g} Hz over {duration:g} s gives {rows} rows, more than "
+                         f"{MAX_ROWS}")
+    n = int(count)
     t = np.arange(n) / rate
     t = t[t <= duration]
     if duration - t[-1] > 1e-9 / rate:
