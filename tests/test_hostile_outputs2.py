@@ -7,7 +7,6 @@ no temporary file left and, on failure, every file of the directory unchanged by
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import stat
 import subprocess
@@ -17,18 +16,13 @@ import time
 import pytest
 
 from tests.conftest import ROOT, SAMPLES
-from tests.test_hostile_output import CONTOUR, _long_run, refused, run, snapshot, temporaries
+from tests import test_hostile_output as first_round
+from tests.test_hostile_output import _long_run, refused, run, snapshot, temporaries
 
 FAST = ("--closed", "--count", "5")
 
 
-@pytest.fixture
-def work(tmp_path):
-    """The directory of tests/test_hostile_output.py: the input, an existing output and report."""
-    shutil.copy(CONTOUR, tmp_path / "in.csv")
-    (tmp_path / "out.csv").write_text("existing output\n")
-    (tmp_path / "r.json").write_text('{"existing": "report"}\n')
-    return tmp_path
+work = first_round.work     # the same directory: the input, an existing output and report
 
 
 def make_device(path, minor: int) -> None:
