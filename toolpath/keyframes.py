@@ -114,11 +114,12 @@ def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
     naming ``rate`` for a rate that is not positive, or that gives more than :data:`MAX_ROWS` rows)."""
     if not (rate > 0 and np.isfinite(rate)):
         raise ValueError(f"rate must be a positive number, got {rate}")
-    rows = np.floor((t1 - t0) * rate * (1 + 1e-12)) + 1      # a float: 1e150 · 10 is no int to print
-    if not rows <= MAX_ROWS:
-        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {rows:.3g} rows, more than "
+    count = np.floor(float(t1 - t0) * float(rate) * (1 + 1e-12)) + 1     # a float: 1e308 overflows to inf
+    if not count <= MAX_ROWS:
+        rows = f"{count:.3g}" if np.isfinite(count) else "endless"     # 1e150 · 10 is no int to print
+        raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {rows} rows, more than "
                          f"{MAX_ROWS}")
-    tau = t0 + np.arange(int(rows)) / rate
+    tau = t0 + np.arange(int(count)) / rate
     tau = tau[tau <= t1]
     # The last sample within a billionth of a step of t1 becomes t1, unless it is t0 itself (a step
     # longer than the whole span, --rate 1e-300: both keyframe times are kept).
