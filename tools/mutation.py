@@ -405,7 +405,12 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=None,
                     help="seconds per mutant (default: 4x the unmutated run + 10)")
     ap.add_argument("--verbose", action="store_true", help="print every mutant's outcome")
+    ap.add_argument("--tests", action="append",
+                    help="run these tests instead of the file's TARGETS tests (repeatable; pytest node ids)")
     args = ap.parse_args(argv)
+    if args.tests:
+        for f in args.file or list(TARGETS):
+            TARGETS[f] = dict(TARGETS[f], tests=list(args.tests))
     files = args.file or list(TARGETS)
     equivalent = _read_equivalent()
     todo = []
