@@ -114,6 +114,13 @@ def test_vertex_angles_of_chosen_vertices_against_50_digit_arithmetic(dim, close
     np.testing.assert_allclose(ang, [_angle(*_arms(P, k, closed)) for k in every], rtol=1e-13, atol=1e-15)
 
 
+def test_a_path_of_one_segment_has_no_corner():
+    idx, ang = corner_violations(np.array([[0.0, 0.0], [1.0, 0.0]]), False)
+    assert idx.tolist() == [] and ang.tolist() == []
+    idx, _ = corner_violations(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 3.0]]), False)
+    assert idx.tolist() == []
+
+
 def test_min_angle_is_pi_over_3():
     assert MIN_ANGLE == np.pi / 3
 
