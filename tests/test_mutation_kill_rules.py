@@ -202,10 +202,11 @@ def _separable_by_lp(first, second) -> bool:
     from scipy.optimize import linprog
     X = first[3]
     g = np.vstack([first[:3] - X, -(second[1:] - X)])
-    g = g / np.linalg.norm(g, axis=1)[:, None]
+    w = np.linalg.norm(g, axis=1)
+    g = g[w > 0] / w[w > 0, None]                    # a control point at X is the apex: no constraint
     d = len(X)
-    A = np.hstack([g, np.ones((6, 1))])
-    r = linprog(np.r_[np.zeros(d), -1.0], A_ub=A, b_ub=np.zeros(6), bounds=[(-1, 1)] * d + [(None, 1)],
+    A = np.hstack([g, np.ones((len(g), 1))])
+    r = linprog(np.r_[np.zeros(d), -1.0], A_ub=A, b_ub=np.zeros(len(g)), bounds=[(-1, 1)] * d + [(None, 1)],
                 method="highs")
     return r.status == 0 and -r.fun > 1e-9
 
@@ -232,6 +233,20 @@ def test_hull_test_against_a_linear_program_at_any_scale(dim):
         assert np.array_equal(got, want), (scale, np.flatnonzero(got != want)[:5])
     got = hulls_meet_only_at_joint(first[:20].tolist(), second[:20].tolist())
     assert np.array_equal(got, want[:20])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hull_test_with_control_points_at_the_joint(dim):
+    """Theorem 3's boundary case at a split corner: B₂ = B₃ on the first segment or B₁ = B₀ on the
+    second (a control point at X, a zero generator: the apex, no constraint), against the program."""
+    from toolpath.rules import hulls_meet_only_at_joint
+    rng = np.random.default_rng(310 + dim)
+    first, second = _joint_pairs(rng, 120, dim)
+    first[:60, 2] = first[:60, 3]
+    second[40:100, 1] = second[40:100, 0]
+    want = np.array([_separable_by_lp(a, b) for a, b in zip(first, second)])
+    assert 10 < want[:60].sum() < 50 and 10 < want[40:100].sum() < 50
+    assert np.array_equal(hulls_meet_only_at_joint(first, second), want)
 
 
 def _bezier_points(B, t):
