@@ -64,13 +64,13 @@ TARGETS = {
     "rules.py": dict(
         functions=["vertex_angles", "corner_violations", "local_violations", "hulls_meet_only_at_joint",
                    "_interior_normal", "_spanning", "_check_normal"],
-        tests=_CERTIFY_TESTS, env={}),
+        tests=["tests/test_mutation_kill_rules.py"] + _CERTIFY_TESTS, env={}),
     "pairs.py": dict(
         functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_overlap", "_outward32"],
-        tests=_CERTIFY_TESTS, env={}),
+        tests=["tests/test_mutation_kill_pairs.py"] + _CERTIFY_TESTS, env={}),
     "passes.py": dict(
         functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent", "Geometry.ends"],
-        tests=_CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
+        tests=["tests/test_mutation_kill_passes.py"] + _CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
     "certify.py": dict(
         functions=["Certificate.certified", "_changed_after"],
         tests=_CERTIFY_TESTS, env={}),
