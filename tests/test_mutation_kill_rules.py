@@ -270,3 +270,20 @@ def test_a_tiny_segment_whose_curve_crosses_its_neighbour_is_not_cleared():
         assert p[last_up, 0] > 0.5 * s and p[last_up + 1, 1] < 0 and p[last_up + 1, 0] > 0.5 * s
         assert not _separable_by_lp(first, second)
         assert not hulls_meet_only_at_joint(first[None], second[None])[0], s
+
+
+def test_hull_test_of_planar_corners_in_3d_equals_the_planar_test():
+    """A planar path placed in 3D: every generator of a corner lies in one plane, so they do not span
+    the space and the test takes its linear-program branch. A plane through X separates the two cones
+    in 3D iff a line does in their plane (restrict the plane; extend the line by the normal), so the
+    verdicts must be those of the 2D program on the planar coordinates."""
+    from toolpath.rules import hulls_meet_only_at_joint
+    rng = np.random.default_rng(320)
+    first2, second2 = _joint_pairs(rng, 80, 2)
+    want = np.array([_separable_by_lp(a, b) for a, b in zip(first2, second2)])
+    assert 10 < want.sum() < 70
+    R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    lift = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) @ R          # the plane's two axes in 3D
+    first, second = first2 @ lift + 0.7, second2 @ lift + 0.7
+    second[:, 0] = first[:, 3]
+    assert np.array_equal(hulls_meet_only_at_joint(first, second), want)
