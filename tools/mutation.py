@@ -72,8 +72,8 @@ TARGETS = {
         functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent", "Geometry.ends"],
         tests=["tests/test_mutation_kill_passes.py"] + _CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
     "certify.py": dict(
-        functions=["Certificate.certified", "_changed_after"],
-        tests=_CERTIFY_TESTS, env={}),
+        functions=["Certificate.certified", "_changed_after", "_opened", "_near_crossing"],
+        tests=["tests/test_mutation_kill_certify.py"] + _CERTIFY_TESTS, env={}),
     "bounds.py": dict(
         functions=["frame", "segment_extents", "hull_bounds", "deviation_bounds", "bounding_regions",
                    "loose_line_constant", "cap_constant", "segment_distances", "_point_segment", "_as3"],
