@@ -97,7 +97,8 @@ TARGETS = {
         env={}),
     "clearance.py": dict(
         functions=["_bisect", "_control_distance", "check_clearance", "certify_with_clearance"],
-        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_kill_clearance_report.py",
+               "tests/test_mutation_guards_clearance.py"],
         env={}),
     "arcwindow.py": dict(
         functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],
