@@ -287,3 +287,32 @@ def test_hull_test_of_planar_corners_in_3d_equals_the_planar_test():
     first, second = first2 @ lift + 0.7, second2 @ lift + 0.7
     second[:, 0] = first[:, 3]
     assert np.array_equal(hulls_meet_only_at_joint(first, second), want)
+
+
+def _simple_normals_separate(first, second):
+    """Do the two simple normals (the bisector of the polygon's arms, and the difference of the unit
+    generators' sums) separate the pair? Rows where neither does need the exact search."""
+    def unit(g):
+        return g / np.linalg.norm(g, axis=2, keepdims=True)
+    X = first[:, 3]
+    u1, u2 = unit(first[:, :3] - X[:, None]), unit(second[:, 1:] - X[:, None])
+    out = np.zeros(len(X), dtype=bool)
+    for n in (u2[:, 2] - u1[:, 0], u2.sum(axis=1) - u1.sum(axis=1)):
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
+        out |= ((np.einsum("kjd,kd->kj", u1, n) < -1e-12).all(axis=1)
+                & (np.einsum("kjd,kd->kj", u2, n) > 1e-12).all(axis=1))
+    return out
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_hull_test_where_the_simple_normals_miss(dim):
+    """The pairs whose cones the two simple normals do not separate: the interior of the dual cone
+    (or the program) must decide them, separable ones included, as the independent program does."""
+    from toolpath.rules import hulls_meet_only_at_joint
+    rng = np.random.default_rng(330 + dim)
+    first, second = _joint_pairs(rng, 4000, dim)
+    hard = ~_simple_normals_separate(first, second)
+    first, second = first[hard][:150], second[hard][:150]
+    want = np.array([_separable_by_lp(a, b) for a, b in zip(first, second)])
+    assert want.sum() >= 5, want.sum()                           # separable, but not by the simple normals
+    assert np.array_equal(hulls_meet_only_at_joint(first, second), want)
