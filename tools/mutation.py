@@ -64,16 +64,16 @@ TARGETS = {
     "rules.py": dict(
         functions=["vertex_angles", "corner_violations", "local_violations", "hulls_meet_only_at_joint",
                    "_interior_normal", "_spanning", "_check_normal"],
-        tests=_CERTIFY_TESTS, env={}),
+        tests=["tests/test_mutation_kill_rules.py"] + _CERTIFY_TESTS, env={}),
     "pairs.py": dict(
         functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_overlap", "_outward32"],
-        tests=_CERTIFY_TESTS, env={}),
+        tests=["tests/test_mutation_kill_pairs.py"] + _CERTIFY_TESTS, env={}),
     "passes.py": dict(
         functions=["Layout.__init__", "Layout.inner", "Layout.non_adjacent", "Geometry.ends"],
-        tests=_CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
+        tests=["tests/test_mutation_kill_passes.py"] + _CERTIFY_TESTS + ["tests/test_memory_scale.py"], env={}),
     "certify.py": dict(
-        functions=["Certificate.certified", "_changed_after"],
-        tests=_CERTIFY_TESTS, env={}),
+        functions=["Certificate.certified", "_changed_after", "_opened", "_near_crossing"],
+        tests=["tests/test_mutation_kill_certify.py"] + _CERTIFY_TESTS, env={}),
     "bounds.py": dict(
         functions=["frame", "segment_extents", "hull_bounds", "deviation_bounds", "bounding_regions",
                    "loose_line_constant", "cap_constant", "segment_distances", "_point_segment", "_as3"],
@@ -97,7 +97,8 @@ TARGETS = {
         env={}),
     "clearance.py": dict(
         functions=["_bisect", "_control_distance", "check_clearance", "certify_with_clearance"],
-        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_kill_clearance_report.py",
+               "tests/test_mutation_guards_clearance.py"],
         env={}),
     "arcwindow.py": dict(
         functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],
@@ -405,7 +406,12 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=None,
                     help="seconds per mutant (default: 4x the unmutated run + 10)")
     ap.add_argument("--verbose", action="store_true", help="print every mutant's outcome")
+    ap.add_argument("--tests", action="append",
+                    help="run these tests instead of the file's TARGETS tests (repeatable; pytest node ids)")
     args = ap.parse_args(argv)
+    if args.tests:
+        for f in args.file or list(TARGETS):
+            TARGETS[f] = dict(TARGETS[f], tests=list(args.tests))
     files = args.file or list(TARGETS)
     equivalent = _read_equivalent()
     todo = []
