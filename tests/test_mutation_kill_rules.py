@@ -254,10 +254,6 @@ def _bezier_points(B, t):
     return (1 - t) ** 3 * B[0] + 3 * (1 - t) ** 2 * t * B[1] + 3 * (1 - t) * t ** 2 * B[2] + t ** 3 * B[3]
 
 
-@pytest.mark.xfail(strict=True, reason="hulls_meet_only_at_joint counts a generator shorter than 1e-12 of "
-                   "the pair's largest as the point X, so a whole segment below 1e-12 of its neighbour is "
-                   "cleared unseen (found by mutants 79a31609 / f6ab5963: the scale is the pair's, not the "
-                   "segment's); reported to the lead")
 def test_a_tiny_segment_whose_curve_crosses_its_neighbour_is_not_cleared():
     from toolpath.rules import hulls_meet_only_at_joint
     second = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.1], [3.0, 0.0]])

@@ -121,22 +121,25 @@ def hulls_meet_only_at_joint(first: np.ndarray, second: np.ndarray, exact_limit:
     X = first[:, 3]
     g1 = first[:, :3] - X[:, None]
     g2 = second[:, 1:] - X[:, None]
-    scale = np.maximum(edge_lengths(g1.reshape(-1, g1.shape[-1])).reshape(len(X), 3).max(axis=1),
-                       edge_lengths(g2.reshape(-1, g2.shape[-1])).reshape(len(X), 3).max(axis=1))
-    small = np.flatnonzero((scale < 2.0 ** -400) & (scale > 0))
-    if len(small):          # tiny segments (merge tolerance 0): norms would underflow, generators vanish
-        e = np.frexp(scale[small])[1]
-        g1[small] = np.ldexp(g1[small], -e[:, None, None])   # exact; unit vectors are the same
-        g2[small] = np.ldexp(g2[small], -e[:, None, None])
-        scale[small] = np.ldexp(scale[small], -e)
-    tiny = 1e-12 * scale[:, None]
+    # Each side in its own power-of-two frame (exact; unit vectors unchanged), and a generator taken as
+    # X itself only below 1e-12 of its OWN segment: measured against the larger neighbour, a whole
+    # segment 1e-13 its size was cleared unchecked (found by mutation testing, issue 21).
+    def own_frame(g):
+        scale = edge_lengths(g.reshape(-1, g.shape[-1])).reshape(len(X), 3).max(axis=1)
+        live = scale > 0
+        e = np.frexp(scale[live])[1]
+        g[live] = np.ldexp(g[live], -e[:, None, None])
+        scale[live] = np.ldexp(scale[live], -e)
+        return (1e-12 * scale)[:, None]
 
-    def units(g):
+    tiny1, tiny2 = own_frame(g1), own_frame(g2)
+
+    def units(g, tiny):
         n = np.linalg.norm(g, axis=2, keepdims=True)
         return np.where(n > tiny[..., None], g / np.where(n > 0, n, 1), 0.0), (n[..., 0] > tiny)
 
-    u1, live1 = units(g1)
-    u2, live2 = units(g2)
+    u1, live1 = units(g1, tiny1)
+    u2, live2 = units(g2, tiny2)
 
     def separates_rows(n, rows):
         n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
