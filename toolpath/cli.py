@@ -18,6 +18,7 @@ from toolpath.cli_plot import plot_input
 from toolpath.cli_smooth import OUTPUT_FORMATS, output_format, write_curve
 from toolpath.errors import ToolpathError, UsageError
 from toolpath.gcode.cli_glue import NAMES as GCODE_NAMES
+from toolpath.gcode.dialects import DIALECT_NAMES
 from toolpath.gcode.cli_glue import check_before_planning, gcode_options
 from toolpath.io import INPUT_FORMATS
 from toolpath.io.output import STDOUT
@@ -207,6 +208,12 @@ def smooth(ctx, input, output, to, input_format, columns, alpha, closed, merge_t
                              f"its predicted cycle time) and to --to trajectory, not to {fmt}")
         from toolpath.motion import load_machine
         machine = load_machine(motion["machine"])
+        if machine.controller in DIALECT_NAMES and gcode["dialect"] != machine.controller:
+            if "dialect" in given:
+                warn(ctx, f"--dialect {gcode['dialect']} on a {machine.controller} machine: the program may "
+                          f"use words {machine.controller} does not accept (e.g. G64 P, G5)")
+            else:       # a Grbl machine gets a Grbl program unless told otherwise
+                gcode["dialect"] = machine.controller
     if trajectory:                               # the time-optimal motion (toolpath.motion)
         smooth_trajectory(lambda: load(ctx, input, input_format, columns, alpha, closed, merge_tol),
                           lambda message: warn(ctx, message), output, out, motion["machine"], rate, decimals,

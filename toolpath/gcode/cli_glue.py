@@ -28,7 +28,8 @@ GCODE_EXTENSIONS = (".nc", ".ngc", ".gcode", ".tap")
 _OPTIONS = [
     click.option("--dialect", type=click.Choice(DIALECT_NAMES), default="linuxcnc", show_default=True,
                  help="G-code dialect: linuxcnc (G5, G64 P blending, G93), grbl (no G5; short lines), "
-                      "marlin (G5, ';' comments, G1 on every line, no G93/M2), generic (RS274 core)."),
+                      "marlin (G5, ';' comments, G1 on every line, no G93/M2), generic (RS274 core). "
+                      "With --machine grbl|linuxcnc|marlin (or a profile of one) the default is that controller."),
     click.option("--arcs", is_flag=True,
                  help="Fit G2/G3 arcs (helical where Z is linear in the angle) within --tolerance, G1 "
                       "elsewhere."),
