@@ -116,7 +116,8 @@ def rate_times(t0: float, t1: float, rate: float) -> np.ndarray:
         raise ValueError(f"rate must be a positive number, got {rate}")
     count = np.floor(float(t1 - t0) * float(rate) * (1 + 1e-12)) + 1     # a float: 1e308 overflows to inf
     if not count <= MAX_ROWS:
-        rows = f"{count:.3g}" if np.isfinite(count) else "endless"     # 1e150 · 10 is no int to print
+        # An exact count while it reads as one; 1e150 · 10 is no int to print, and inf is endless.
+        rows = (f"{int(count)}" if count < 1e15 else f"{count:.3g}") if np.isfinite(count) else "endless"
         raise ValueError(f"rate {rate:g} over {t1 - t0:g} time units gives {rows} rows, more than "
                          f"{MAX_ROWS}")
     tau = t0 + np.arange(int(count)) / rate
