@@ -311,3 +311,21 @@ def test_time_from_a_closed_stdin_is_a_usage_error():
     proc = subprocess.run(["bash", "-c", f"{sys.executable} -m toolpath time - --machine grbl <&-"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "standard input" in proc.stderr and "internal" not in proc.stderr
+
+
+def test_a_mesh_fifo_nobody_writes_to_is_refused_not_waited_on(tmp_path, monkeypatch):
+    """The mesh reader read a FIFO with a blocking read: with no writer it waited for ever. It now reads
+    through the one bounded reader of option files (toolpath.io.optionfile)."""
+    import os
+    import time
+
+    from toolpath.io import optionfile
+    from toolpath.obstacles import load_obstacles
+
+    fifo = tmp_path / "mesh.stl"
+    os.mkfifo(fifo)
+    monkeypatch.setattr(optionfile, "IDLE_WAIT", 0.3)
+    t0 = time.monotonic()
+    with pytest.raises(InputError, match=r"mesh\.stl: nothing to read for --obstacles in 0\.3 s"):
+        load_obstacles([str(fifo)])
+    assert time.monotonic() - t0 < 5

@@ -20,7 +20,8 @@ from scipy.spatial import cKDTree
 
 from toolpath.curve import MAX_COORDINATE, edge_lengths
 from toolpath.distance import dot_rows, frame_of, lift3, segment_triangle_sq
-from toolpath.errors import InputError
+from toolpath.errors import InputError, UsageError
+from toolpath.io.optionfile import read_option_bytes
 
 __all__ = ["MAX_MESH_BYTES", "MAX_MESH_TRIANGLES", "Obstacles", "is_closed", "load_obstacles"]
 
@@ -248,12 +249,17 @@ def _read_mesh_file(name: str):
         raise InputError(f"obstacle mesh of {st.st_size:,} bytes, more than the {MAX_MESH_BYTES >> 20} MiB "
                          "read", name)
     ext = os.path.splitext(name)[1].lower().lstrip(".")
-    try:
-        with open(name, "rb") as fh:
-            # A FIFO, a device or <(...): read once, bounded (/dev/zero never ends).
-            data = fh.read(MAX_MESH_BYTES + 1) if not regular or ext == "obj" else fh.read(1024)
-    except OSError as exc:
-        raise InputError(f"obstacle mesh cannot be read ({exc.strerror or 'error'})", name) from None
+    if not regular:         # a FIFO, a device or <(...): read once, bounded, never waited on for ever
+        try:
+            data = read_option_bytes(name, "--obstacles", limit=MAX_MESH_BYTES)
+        except UsageError as exc:       # a mesh is input: exit 3, as for a regular file
+            raise InputError(str(exc).removeprefix(f"{name}: "), name) from None
+    else:
+        try:
+            with open(name, "rb") as fh:
+                data = fh.read(MAX_MESH_BYTES + 1) if ext == "obj" else fh.read(1024)
+        except OSError as exc:
+            raise InputError(f"obstacle mesh cannot be read ({exc.strerror or 'error'})", name) from None
     if not data:
         raise InputError("obstacle mesh file is empty", name)
     if len(data) > MAX_MESH_BYTES:

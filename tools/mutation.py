@@ -76,7 +76,8 @@ TARGETS = {
         tests=["tests/test_mutation_kill_certify.py"] + _CERTIFY_TESTS, env={}),
     "bounds.py": dict(
         functions=["frame", "segment_extents", "hull_bounds", "deviation_bounds", "bounding_regions",
-                   "loose_line_constant", "cap_constant", "segment_distances", "_point_segment", "_as3"],
+                   "loose_line_constant", "cap_constant", "segment_distances", "_point_segment", "_as3",
+                   "_hypot", "region_extents"],
         tests=["tests/test_mutation_guards.py", "tests/test_oracles.py::test_segment_distance_known_values",
                "tests/test_oracles.py::test_segment_distances_equal_an_exact_case_analysis",
                "tests/test_oracles.py::test_every_region_contains_the_dense_curve_of_its_segment",
@@ -85,7 +86,7 @@ TARGETS = {
                "tests/test_bounds.py::test_eq8_bounds_the_end_cap",
                "tests/test_bounds.py::test_deviation_bound_is_sound_and_close",
                "tests/test_split_certify.py::test_deviation_bounds_of_a_path_window_by_window",
-               "tests/test_mutation_kill_bounds.py"],
+               "tests/test_mutation_kill_bounds.py", "tests/test_hostile_geometry2.py"],
         env={}),
     "distance.py": dict(
         functions=["point_segment_sq", "segment_segment_sq", "segment_triangle_sq"],

@@ -26,8 +26,9 @@ LIMIT = 16 << 20
 IDLE_WAIT = 20.0
 
 
-def read_option_bytes(path: str, option: str) -> bytes:
-    """The bytes of the file ``path`` given to ``option``; a :class:`UsageError` naming both otherwise."""
+def read_option_bytes(path: str, option: str, limit: int = LIMIT) -> bytes:
+    """The bytes of the file ``path`` given to ``option`` (at most ``limit``); a :class:`UsageError`
+    naming both otherwise."""
     if path == "":
         raise UsageError(f"{option} '': the file name is empty")
     try:
@@ -41,7 +42,7 @@ def read_option_bytes(path: str, option: str) -> bytes:
         if stat.S_ISREG(st.st_mode):
             os.set_blocking(fd, True)
         chunks, size, quiet_since = [], 0, time.monotonic()
-        while size <= LIMIT:
+        while size <= limit:
             if not stat.S_ISREG(st.st_mode):
                 left = IDLE_WAIT - (time.monotonic() - quiet_since)
                 if left <= 0 or not select.select([fd], [], [], left)[0]:
@@ -56,8 +57,8 @@ def read_option_bytes(path: str, option: str) -> bytes:
             chunks.append(chunk)
             size += len(chunk)
             quiet_since = time.monotonic()
-        if size > LIMIT:
-            raise UsageError(f"{path}: {option} is larger than {LIMIT >> 20} MiB; refusing to read it all")
+        if size > limit:
+            raise UsageError(f"{path}: {option} is larger than {limit >> 20} MiB; refusing to read it all")
         return b"".join(chunks)
     except OSError as exc:
         raise UsageError(f"{path}: cannot read {option} ({path_problem(exc)})") from None
