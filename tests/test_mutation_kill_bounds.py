@@ -65,3 +65,21 @@ def test_tiny_crossing_segments_are_measured_by_rescaling():
     far = bounds.segment_distances(p0, p1, q0 + off, q1 + off)
     want = bounds.segment_distances(p0 / scale, p1 / scale, (q0 + off) / scale, (q1 + off) / scale) * scale
     assert np.all(np.abs(far - want) <= 1e-9 * (want + L))
+
+
+def test_deviation_bound_is_the_tighter_of_its_two_bounds_on_a_smooth_contour():
+    """Kills deviation_bounds fb15670e (the control-hull bound alone): on a smooth closed contour the Eq. 5/8
+    form is the tighter one, at most 1.69x the curve's true distance to its edge (dense sampling), where
+    the hull bound alone reaches 2.25x (measured, stop 26)."""
+    from tests.geometry_util import bezier_points
+    from tests.shapes import clean_contour
+    from toolpath.curve import Curve
+
+    P = clean_contour(40)
+    c = Curve(P)
+    q = bezier_points(c.bezier, 2000)
+    a, d = P[:-1, None], (P[1:] - P[:-1])[:, None]
+    t = np.clip(((q - a) * d).sum(-1) / (d * d).sum(-1), 0, 1)
+    true = np.linalg.norm(q - (a + t[..., None] * d), axis=-1).max(axis=1)
+    ratio = bounds.deviation_bounds(c) / true
+    assert ratio.min() >= 1 and ratio.max() <= 1.8
