@@ -83,3 +83,29 @@ def test_deviation_bound_is_the_tighter_of_its_two_bounds_on_a_smooth_contour():
     true = np.linalg.norm(q - (a + t[..., None] * d), axis=-1).max(axis=1)
     ratio = bounds.deviation_bounds(c) / true
     assert ratio.min() >= 1 and ratio.max() <= 1.8
+
+
+def test_region_growth_for_rounding_is_only_on_moved_ends_and_of_the_rounding_order():
+    """bounds.region_extents grows a region only where an end is moved out by an overshoot, by a bound on
+    the rounding of that end. Far from the origin (1e15, an α = 1 contour and a straight run): unmoved rows
+    are left exactly alone, and a moved row grows by at least half an ulp of its end points per axis (the
+    rounding it must cover) and at most 16·√d·ε times their magnitude (not a margin that would raise false
+    alarms). Kills the `> 0` → `>= 0` and the growth-magnitude mutants of stop 26's run."""
+    from tests.shapes import clean_contour
+    from toolpath.curve import Curve
+
+    P = np.vstack([clean_contour(30) * 3, [[5, 0], [6, 0], [7, 0], [8, 0]]]) + 1e15
+    for alpha in (1.0, 0.75):
+        c = Curve(P, alpha)
+        ext = bounds.segment_extents(c)
+        reg = bounds.region_extents(c, ext)
+        moved = (ext.before > 0) | (ext.after > 0)
+        assert 0 < moved.sum() < len(moved)
+        grow = reg.lateral - ext.lateral
+        assert (grow[~moved] == 0).all()
+        assert (reg.before[~moved] == ext.before[~moved]).all() and (reg.after[~moved] == ext.after[~moved]).all()
+        M = np.maximum(np.abs(P[:-1]).max(axis=1), np.abs(P[1:]).max(axis=1))[moved]
+        d = P.shape[1]
+        assert (grow[moved] >= 0.5 * np.sqrt(d) * np.spacing(M)).all()
+        assert (grow[moved] <= 16 * np.sqrt(d) * np.finfo(float).eps * M).all()
+        assert np.allclose(reg.before[moved] - ext.before[moved], grow[moved], rtol=1e-6)
