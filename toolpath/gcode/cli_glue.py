@@ -182,18 +182,20 @@ def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=
     (:mod:`toolpath.motion.choose`, which renders whole candidate programs from the pieces as Curves)
     and its ``motion`` report returned."""
     from toolpath.gcode import render_curves, write_program
-    from toolpath.gcode.pathplan import plan_windows, scale_path
-    from toolpath.gcode.writer import table_of_windows
+    from toolpath.gcode.pathplan import bezier_top, plan_windows, scale_path
+    from toolpath.gcode.writer import table_of_windows, top_bound, with_default_safe_z
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
     header = {"input": wp.source, "waypoints": len(wp), "pieces": path.n_pieces, "closed": prep.closed,
               "alpha": prep.alpha, "certification": certification}
     s = settings_from(opts, tolerance, decimals, wp.units, header)
     factor = _unit_factor(wp.units, s.units)
+    scaled_path = scale_path(path, factor)
+    s = with_default_safe_z(s, top_bound(bezier_top(scaled_path), s) if path.dim == 3 else 0.0)
     if machine is None:
         # Planned and printed window by window: only the printed counts of the moves are held whole
         # (every check is made on them before the first line is written).
-        table = table_of_windows(plan_windows(scale_path(path, factor), s), s)
+        table = table_of_windows(plan_windows(scaled_path, s), s)
         with atomic_output(output) as stream:
             write_program(stream, table, s)
         return None

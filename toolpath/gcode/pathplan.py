@@ -23,7 +23,7 @@ from toolpath.gcode.settings import ARC_RADIUS_TOL, MIN_ARC_RADIUS, GcodeSetting
 from toolpath.gcode.writer import check_safe_z_reach
 from toolpath.path import Path
 
-__all__ = ["LINE_RUN", "check_arc_floor", "check_budget", "plan_path", "plan_windows", "scale_path"]
+__all__ = ["LINE_RUN", "bezier_top", "check_arc_floor", "check_budget", "plan_path", "plan_windows", "scale_path"]
 
 #: G1 moves handed on at a time by :func:`plan_windows` (the program is the same whatever it is).
 LINE_RUN = 1 << 16
@@ -67,6 +67,13 @@ def check_arc_floor(points: np.ndarray, tol: float, s: GcodeSettings) -> None:
 def _max_bezier(path: Path) -> float:
     """max |Bézier control point| over the windows (the curve lies in their hull)."""
     return max((float(np.abs(c.bezier).max()) for _, c in path.windows()), default=0.0)
+
+
+def bezier_top(path: Path) -> float:
+    """The highest Z of the Bézier control points over the windows (0 for a 2D path, cut at Z = 0)."""
+    if path.dim != 3:
+        return 0.0
+    return max((float(c.bezier[..., 2].max()) for _, c in path.windows()), default=0.0)
 
 
 def _piece_cuts(path: Path, s0: int, n: int):

@@ -63,7 +63,7 @@ class GcodeSettings:
             elif not (0 < value < float("inf")):
                 raise UsageError(f"--{name.replace('_', '-')} must be a positive number, got {value}")
         if s.safe_z is None:
-            s.safe_z = DEFAULT_SAFE_Z[s.units]
+            # Left open: the default depends on the path's top (toolpath.gcode.writer.default_safe_z).
             s.header.setdefault("defaults", []).append("safe_z")
         elif not np.isfinite(s.safe_z):
             raise UsageError(f"--safe-z must be finite, got {s.safe_z}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
 import textwrap
 from dataclasses import replace
@@ -26,9 +27,10 @@ from toolpath.gcode.envelope import check_envelope
 from toolpath.gcode.motion import CCW, CW, LINE, SPLINE, Motion
 from toolpath.gcode.movetext import Body, MoveTable, exact_text, move_table
 from toolpath.gcode.numfmt import format_counts, format_values, quantize
-from toolpath.gcode.settings import MOTION_NAMES, GcodeSettings, check_motion_supported
+from toolpath.gcode.settings import DEFAULT_SAFE_Z, MOTION_NAMES, GcodeSettings, check_motion_supported
 
-__all__ = ["CHUNK_MOVES", "GcodeSettings", "check_safe_z_reach", "fit_line_limit", "header_lines", "render",
+__all__ = ["CHUNK_MOVES", "GcodeSettings", "check_safe_z_reach", "default_safe_z",
+           "top_bound", "with_default_safe_z", "fit_line_limit", "header_lines", "render",
            "table_of_windows", "write_program"]
 
 #: Moves per chunk of text in :func:`write_program` (a few MB of text at a time).
@@ -43,7 +45,12 @@ def _header(s: GcodeSettings, dialect: Dialect) -> list[str]:
     h = s.header
     from toolpath import __version__
     defaults = set(h.get("defaults", []))
-    tag = lambda name: " (default)" if name in defaults else ""  # noqa: E731
+    notes = {"safe_z": h.get("safe_z_note")}
+
+    def tag(name):
+        if name not in defaults:
+            return ""
+        return f" (default: {notes[name]})" if notes.get(name) else " (default)"
     u = s.units
     cert = h.get("certification")
     if cert is None:
@@ -113,9 +120,43 @@ def check_safe_z_reach(z_reached: float, settings: GcodeSettings) -> None:
     print unit: a safe Z below that is refused here, as the exact check after planning would. Above it,
     the exact check after planning decides."""
     s = settings.resolved()
+    if s.safe_z is None:                      # the default clears the path's top (default_safe_z)
+        return
     if s.safe_z < z_reached - s.tolerance - 10.0 ** -s.decimals:
         raise UsageError(f"--safe-z {s.safe_z:g} lies below the path (its waypoints reach Z "
                          f"{z_reached:g}); the rapid moves would cut")
+
+
+def default_safe_z(top: float, units: str) -> float:
+    """The safe Z when none is given: the default clearance (5 mm, 0.2 in) above the program's highest
+    point ``top`` rounded up to a whole mm (a tenth of an inch), and never below that clearance itself
+    (a 2D path is cut at Z = 0: safe Z 5 mm). A fixed Z 5 would refuse every 3D path that rises above it,
+    and pass rapids 0.1 mm over one whose top is at 4.9.
+
+    >>> default_safe_z(12.0271, "mm"), default_safe_z(-3.0, "mm"), default_safe_z(0.33, "in")
+    (18.0, 5.0, 0.6)"""
+    step = 1.0 if units == "mm" else 0.1
+    return round(DEFAULT_SAFE_Z[units] + math.ceil(max(top, 0.0) / step - 1e-9) * step, 6)
+
+
+def with_default_safe_z(settings: GcodeSettings, top: float) -> GcodeSettings:
+    """``settings`` with the default safe Z (:func:`default_safe_z`) for a program whose highest point is
+    at most ``top``, noted in the header; unchanged when a safe Z is given."""
+    if settings.safe_z is not None:
+        return settings
+    header = copy.deepcopy(settings.header)
+    header.setdefault("defaults", []).append("safe_z")
+    if top > 0:
+        header["safe_z_note"] = f"{DEFAULT_SAFE_Z[settings.units]:g} {settings.units} over the path's top"
+    return replace(settings, safe_z=default_safe_z(top, settings.units), header=header)
+
+
+def top_bound(control_top: float, settings: GcodeSettings) -> float:
+    """An upper bound of a program's highest point from its curve's highest Bézier control point (the
+    curve lies in their hull): the printed moves lie within the tolerance of the curve, their ends
+    rounded by half a print unit (lines and helical arcs are linear in Z, G5 moves flat)."""
+    s = settings.resolved()
+    return control_top + s.tolerance + 10.0 ** -s.decimals
 
 
 def table_of_windows(windows, settings: GcodeSettings, batch: int = CHUNK_MOVES) -> MoveTable:
@@ -206,6 +247,7 @@ def _program(pieces: list[Motion] | MoveTable, settings: GcodeSettings):
     check_motion_supported(s)
     t = pieces if isinstance(pieces, MoveTable) else move_table(pieces, s)
     top = float(t.q[:, 2].max()) * 10.0 ** -s.decimals
+    s = with_default_safe_z(s, top)           # pieces given without their curve: the printed top
     if s.safe_z < top:
         raise UsageError(f"--safe-z {s.safe_z:g} lies below the path (which reaches Z {top:g}); the "
                          "rapid moves would cut")
