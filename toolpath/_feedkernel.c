@@ -175,22 +175,28 @@ INLINE double fast_max_x(int n, const double *a, const double *b, double X, doub
     return x;
 }
 
-/* The Bernstein data of the interval [t0, t1] of a segment, from its power basis c1, c2, c3 (dim each;
-   C'(t) = c1 + 2 c2 t + 3 c3 t², C''(t) = 2 c2 + 6 c3 t) and its span a: C'(σ) = C'(t)/a and
-   C''(σ) = C''(t)/a² (σ = knot + a t, Eq. 1). Returns the interval's width H in σ. */
-INLINE double interval_data(int dim, const double *c1, const double *c2, const double *c3, double a,
-                            double t0, double t1, double *P, double *Q)
+/* C'(σ) and C''(σ) at t of a segment, from its power basis c1, c2, c3 (dim each; C'(t) = c1 + 2 c2 t +
+   3 c3 t², C''(t) = 2 c2 + 6 c3 t) and 1/a, its span's inverse: C'(σ) = C'(t)/a and C''(σ) =
+   C''(t)/a² (σ = knot + a t, Eq. 1). Consecutive intervals share a node, so the passes evaluate each
+   node once (the same operations on the same t: the same values). */
+INLINE void node_data(int dim, const double *c1, const double *c2, const double *c3, double ia, double t,
+                      double *q, double *p)
 {
-    double ia = 1.0 / a, H = a * (t1 - t0);
     for (int i = 0; i < dim; i++) {
-        double q0 = (c1[i] + t0 * (2.0 * c2[i] + 3.0 * c3[i] * t0)) * ia;
-        double q2 = (c1[i] + t1 * (2.0 * c2[i] + 3.0 * c3[i] * t1)) * ia;
-        double p0 = (2.0 * c2[i] + 6.0 * c3[i] * t0) * ia * ia;
-        double p1 = (2.0 * c2[i] + 6.0 * c3[i] * t1) * ia * ia;
-        Q[i] = q0; Q[dim + i] = q0 + 0.5 * H * p0; Q[2 * dim + i] = q2;   /* Q1 = Q0 + (H/2) dQ/dσ */
-        P[i] = p0; P[dim + i] = p1;
+        q[i] = (c1[i] + t * (2.0 * c2[i] + 3.0 * c3[i] * t)) * ia;
+        p[i] = (2.0 * c2[i] + 6.0 * c3[i] * t) * ia * ia;
     }
-    return H;
+}
+
+/* The Bernstein data of an interval of width H in σ from its end nodes' values (node_data): C''(σ)
+   linear, P0 P1, and C'(σ) quadratic, Q0 Q1 Q2 with Q1 = Q0 + (H/2) dQ/dσ at the start. */
+INLINE void interval_data(int dim, const double *q0, const double *p0, const double *q2, const double *p1,
+                          double H, double *P, double *Q)
+{
+    for (int i = 0; i < dim; i++) {
+        Q[i] = q0[i]; Q[dim + i] = q0[i] + 0.5 * H * p0[i]; Q[2 * dim + i] = q2[i];
+        P[i] = p0[i]; P[dim + i] = p1[i];
+    }
 }
 
 /* The intervals of segment i in order, into t0[], t1[] (returns their number): where a piece starts
@@ -229,19 +235,29 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
                       double *c, uint8_t *reach)
 {
     double a[MAXROWS], b[MAXROWS], P[2 * MAXDIM], Q[3 * MAXDIM], t0[MAXSEG], t1[MAXSEG];
+    double qs[MAXDIM] = {0}, ps[MAXDIM] = {0}, qe[MAXDIM] = {0}, pe[MAXDIM] = {0};   /* an interval's ends */
     const double *C1 = coef + m * dim, *C2 = coef + 2 * m * dim, *C3 = coef + 3 * m * dim;
     int64_t k = n;
     c[n] = 0.0;
     for (int64_t i = m - 1; i >= 0; i--) {
         int first = pflags[i] & 1;
         int cnt = segment_intervals(K[i], G, e, first, pflags[i] & 2, t0, t1);
+        double ia = 1.0 / span[i];
+        int have = 0;                                  /* qs, ps hold the node t0[q + 1] */
         for (int q = cnt - 1; q >= 0; q--) {
             k--;
             if (k < 0) return -1;
             reach[k] = 0;
             if (q == 0 && first) { c[k] = 0.0; continue; }            /* an exact stop */
-            double H = interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q],
-                                     t1[q], P, Q);
+            double H = span[i] * (t1[q] - t0[q]);
+            /* the end node is the start of the interval after (evaluated just before) when it is the
+               same t: not always, (K − 1)/K and 1 − 1/K may differ in the last bit */
+            if (q + 1 < cnt && have && t1[q] == t0[q + 1])
+                for (int j = 0; j < dim; j++) { qe[j] = qs[j]; pe[j] = ps[j]; }
+            else node_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, ia, t1[q], qe, pe);
+            node_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, ia, t0[q], qs, ps);
+            have = 1;
+            interval_data(dim, qs, ps, qe, pe, H, P, Q);
             const int r = 6 + 6 * dim;                 /* interval_rows' count, a constant */
             interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
             double X = a[0] > 0 ? 1.0 / a[0] : INFINITY;     /* e_0 = r_0 x <= 1: the speed at node k */
@@ -258,12 +274,19 @@ INLINE int64_t passes(int64_t n, int64_t m, const int dim, const double *coef, c
     for (int64_t i = 0; i < m; i++) {
         int cnt = segment_intervals(K[i], G, e, pflags[i] & 1, pflags[i] & 2, t0, t1);
         int stop_after = i + 1 == m || (pflags[i + 1] & 1);
+        double ia = 1.0 / span[i];
+        int built = -2;                               /* the interval whose end node qe, pe hold */
         for (int q = 0; q < cnt; q++, k++) {
-            double H = span[i] * (t1[q] - t0[q]);                 /* as interval_data has it */
+            double H = span[i] * (t1[q] - t0[q]);
             if (q == cnt - 1 && stop_after) w[k + 1] = 0.0;
             else if (reach[k] && w[k] == c[k]) w[k + 1] = c[k + 1];
             else {
-                interval_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, span[i], t0[q], t1[q], P, Q);
+                if (built == q - 1 && t0[q] == t1[q - 1])
+                    for (int j = 0; j < dim; j++) { qs[j] = qe[j]; ps[j] = pe[j]; }
+                else node_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, ia, t0[q], qs, ps);
+                node_data(dim, C1 + i * dim, C2 + i * dim, C3 + i * dim, ia, t1[q], qe, pe);
+                built = q;
+                interval_data(dim, qs, ps, qe, pe, H, P, Q);
                 const int r = 6 + 6 * dim;                 /* interval_rows' count, a constant */
                 interval_rows(dim, P, Q, H, inv_a, inv_v2, inv_f2, a, b);
                 double yhi = y_max(r, a, b, w[k], c[k + 1]);
