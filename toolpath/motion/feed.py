@@ -72,12 +72,14 @@ class Profile:
         self._g = grid
         self.w = w
         self.feed, self.vmax, self.amax = feed, vmax, amax
-        if not np.isfinite(dt).all():
+        self._dt = dt
+        self.times = np.empty(len(dt) + 1)
+        self.times[0] = 0.0
+        np.cumsum(dt, out=self.times[1:])
+        self.duration = float(self.times[-1])
+        if not np.isfinite(self.duration):          # the durations are >= 0: one inf makes the sum inf
             raise ValueError("no motion along the path satisfies these limits (a grid interval "
                              "would take forever)")
-        self._dt = dt
-        self.times = np.concatenate([[0.0], np.cumsum(dt)])
-        self.duration = float(self.times[-1])
         self.dim = grid.parts[0].dim
 
     @functools.cached_property

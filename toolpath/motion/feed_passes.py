@@ -79,9 +79,11 @@ def adaptive_counts(c: Curve, base: int = ADAPTIVE_BASE, low: int = ADAPTIVE_MIN
     segment, against 240 000 and 1.02 % at 24 everywhere; on other paths between 0.1 % and 1.4 %
     (a 3D walk: 1.38 % against 1.15 % at 24, at 5 % fewer intervals)."""
     coef = c.coef(0, c.n_segments)                          # (4, m, d): C'(t) = c1 + 2 c2 t + 3 c3 t²
-    t = np.array([0.0, 0.25, 0.5, 0.75, 1.0])[:, None, None]
-    d1 = coef[1] + t * (2.0 * coef[2] + 3.0 * t * coef[3])
-    speed2 = np.einsum("tmd,tmd->tm", d1, d1)
+    t = np.array([0.0, 0.25, 0.5, 0.75, 1.0])[:, None]
+    speed2 = np.zeros((len(t), c.n_segments))
+    for i in range(c.dim):              # axis by axis: numpy is slow over a last axis of 2 or 3
+        d1 = coef[1, :, i] + t * (2.0 * coef[2, :, i] + 3.0 * t * coef[3, :, i])
+        speed2 += d1 * d1
     lo, hi = speed2.min(axis=0), speed2.max(axis=0)
     rho2 = np.where(lo > 0, hi / np.where(lo > 0, lo, 1.0), np.inf)       # ρ²
     return np.clip(np.round(base * np.minimum(rho2, 1e6)), low, top).astype(np.int64)
@@ -284,7 +286,7 @@ def passes(g: Grid, feed, vmax, amax, use_kernel: bool | None = None):
     inv_f2 = 1.0 / feed ** 2
     if use_kernel is None:
         use_kernel = _LIB is not None
-    w = np.zeros(g.n + 1)
+    w = np.empty(g.n + 1)
     if not use_kernel:
         for p in range(len(g.parts)):
             w[g.base[p]:g.base[p + 1] + 1] = _passes_python(g, p, inv_a, inv_v2, inv_f2)
@@ -298,7 +300,7 @@ def passes(g: Grid, feed, vmax, amax, use_kernel: bool | None = None):
         coef = np.ascontiguousarray(c.coef(0, m), dtype=float)
         span = np.ascontiguousarray(c.spans[:m], dtype=float)
         flags = np.ascontiguousarray(g.flags[p])
-        out, bounds = np.empty(hi - lo + 1), np.empty(hi - lo + 1)
+        out, bounds = w[lo:hi + 1], np.empty(hi - lo + 1)        # parts share a node: a stop, 0 in both
         reach = np.empty(hi - lo, dtype=np.uint8)
         part_dt = dt[lo:hi]
         rc = _LIB.tp_feed_passes(hi - lo, m, c.dim, coef.ctypes.data, span.ctypes.data, g.K[p].ctypes.data,
@@ -308,5 +310,4 @@ def passes(g: Grid, feed, vmax, amax, use_kernel: bool | None = None):
         if rc != 0:
             raise ValueError(f"the feed kernel takes paths of 1 to {MAX_DIM} axes and 2 to "
                              f"{MAX_PER_SEGMENT} intervals per segment")
-        w[lo:hi + 1] = out
     return w, dt
