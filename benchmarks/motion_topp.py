@@ -20,24 +20,38 @@ is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid int
 derivatives from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the
 same from finite differences of positions at 1 kHz.
 
-Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, so
-CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
+Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, load
+average 6.6-7.0 during the run, so CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
 
     TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio  vs fine  CPU toppra  CPU ours  speed-up  violation
-         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0404 s    7.6x   1.736 / 1.0000
-         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0080 s   38.4x   1.736 / 1.0000
-         4         586.76      auto     535.98   0.9135  1.0089    1.535 s    0.0404 s   38.0x   2.335 / 1.0000
-         4         586.76        6      568.80   0.9694  1.0707    1.535 s    0.0119 s  128.7x   2.335 / 1.0000
+         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0371 s    8.3x   1.736 / 1.0000
+         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0062 s   49.6x   1.736 / 1.0000
+         4         586.76      auto     535.98   0.9135  1.0089    1.669 s    0.0371 s   45.0x   2.335 / 1.0000
+         4         586.76        6      568.80   0.9694  1.0707    1.669 s    0.0113 s  147.3x   2.335 / 1.0000
 
-(violation: TOPP-RA's / ours.)
+(violation: TOPP-RA's / ours. The same durations as before the kernel evaluated each grid node once and the
+Python around it was trimmed — the profile is the same bit for bit — and 0.0404 s then: 7.6x.)
 
 At one point per segment TOPP-RA's motion is both longer and over the limits (1.74x): its grid misses
 what happens between waypoints. Our cost is in the C passes, about 0.13 us per interval (235 000 at
-10^4 waypoints by default; the Python around them is 1-4 ms). The default grid is 0.9 % above our
+10^4 waypoints by default; the Python around them is 1.5-3 ms). The default grid is 0.9 % above our
 fine grid (the discretization's convergence is first order where acceleration binds, between h and
 h^1.5 measured, mostly on accelerating arcs; 24 per segment everywhere: 240 000 intervals, 1.02 %).
 TOPP-RA at 16-64 points per segment comes within 0.8 % of our default (ratio 0.9925-1.0038 at 100
 and 1000 waypoints), at 90x to 670x our CPU time.
+
+What would not make the default 3x cheaper (issue 22; measured on these walks, excess over a fine grid):
+the Bernstein hull is not the loss — the same passes with the limits checked at 33 points per interval
+(not sound) are only 1-3 % closer (100 waypoints, 8 and 16 per segment: 3.60 % / 1.45 % against 3.66 % /
+1.46 %); σ̇² quadratic per interval (σ̈ linear, a third unknown per interval; prototyped with a general LP
+solver per interval) converges faster, 0.89 % at 8 per segment on 1000 waypoints (8 012 intervals, against
+0.87 % for the default's 22 986), but every interval's LP then has 3 unknowns and about 24 rows instead
+of 2 and 18, which costs about as much as the 2.9x fewer intervals save; v² instead of σ̇² linear per
+interval: 25-30 % less excess; intervals uniform in arc length: worse (4.3 % against 3.7 % at 8 per
+segment); denser toward the waypoints (t − 0.6 t(1 − t)(1 − 2t)): 15 % less excess on these walks, mixed on
+random short paths; the ideal count per segment (from each segment's measured excess): 18 % fewer
+intervals at best. In the kernel, division-free or branch-free row loops and a Newton or envelope walk
+instead of Seidel's method measured no faster.
 """
 
 from __future__ import annotations

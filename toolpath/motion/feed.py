@@ -29,8 +29,9 @@ squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point
 very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion).
 
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
-width h, but the largest admissible σ̈ changes along an interval, and one σ̈ for all of it must suit
-its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
+width h (measured: the limits checked at 33 points per interval instead, which is not sound, close only
+1-3 % of the gap to a fine grid), but the largest admissible σ̈ changes along an interval, and one σ̈
+for all of it must suit its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
 the same order, from the other side: it checks the limits at grid points only; measured here between
 h and h^1.5, mostly on the accelerating arcs). The constant grows with how much the parameter speed
 |C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives such segments more
