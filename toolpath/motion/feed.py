@@ -31,16 +31,16 @@ very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly th
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
 width h (measured: the limits checked at 33 points per interval instead, which is not sound, close only
 1-3 % of the gap to a fine grid), but the largest admissible σ̈ changes along an interval, and one σ̈
-for all of it must suit its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
-the same order, from the other side: it checks the limits at grid points only; measured here between
-h and h^1.5, mostly on the accelerating arcs). The constant grows with how much the parameter speed
-|C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives such segments more
-intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per segment, about 24 on
-average on certified walks); the duration came out 0.1–1.4 % above the limit of a fine grid (0.9 % on
-the benchmark's 10⁴-waypoint walk), and within 0.8 % of TOPP-RA's duration on the same curve at 16 to
-64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
-(w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
-halving toward the stop.
+for all of it must suit its worst point: where an acceleration limit binds, the duration converges as
+O(h) (TOPP-RA's grid has the same order, from the other side: it checks the limits at grid points only;
+measured here between h and h^1.5, mostly on the accelerating arcs). The constant grows with how much
+the parameter speed |C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives
+such segments more intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per
+segment, about 24 on average on certified walks); the duration came out 0.1–1.4 % above the limit of a
+fine grid (0.9 % on the benchmark's 10⁴-waypoint walk), and within 0.8 % of TOPP-RA's duration on the
+same curve at 16 to 64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a
+whole interval (w is linear in σ), so the first and last interval of every piece are split into
+``GRADED`` intervals halving toward the stop.
 
 Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
 """
