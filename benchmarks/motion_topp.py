@@ -43,15 +43,17 @@ and 1000 waypoints), at 90x to 670x our CPU time.
 What would not make the default 3x cheaper (issue 22; measured on these walks, excess over a fine grid):
 the Bernstein hull is not the loss — the same passes with the limits checked at 33 points per interval
 (not sound) are only 1-3 % closer (100 waypoints, 8 and 16 per segment: 3.60 % / 1.45 % against 3.66 % /
-1.46 %); σ̇² quadratic per interval (σ̈ linear, a third unknown per interval; prototyped with a general LP
-solver per interval) converges faster, 0.89 % at 8 per segment on 1000 waypoints (8 012 intervals, against
-0.87 % for the default's 22 986), but every interval's LP then has 3 unknowns and about 24 rows instead
-of 2 and 18, which costs about as much as the 2.9x fewer intervals save; v² instead of σ̇² linear per
-interval: 25-30 % less excess; intervals uniform in arc length: worse (4.3 % against 3.7 % at 8 per
-segment); denser toward the waypoints (t − 0.6 t(1 − t)(1 − 2t)): 15 % less excess on these walks, mixed on
-random short paths; the ideal count per segment (from each segment's measured excess): 18 % fewer
-intervals at best. In the kernel, division-free or branch-free row loops and a Newton or envelope walk
-instead of Seidel's method measured no faster.
+1.46 %); σ̇² quadratic per interval (σ̈ linear, a third unknown per interval; prototyped with a general
+LP solver per interval) converges faster, 0.89 % at 8 per segment on 1000 waypoints (8 012 intervals,
+against 0.87 % for the default's 22 986), but every interval's LP then has 3 unknowns and about 24 rows
+instead of 2 and 18: the present kernel made to solve a full 2-unknown LP in both passes (a lower bound
+of that cost) takes 1.65x as long per interval (244 against 148 ns), so the gain would be 1.75x at the
+very most and likely 1-1.5x; v² instead of σ̇² linear per interval: 25-30 % less excess; intervals
+uniform in arc length: worse (4.3 % against 3.7 % at 8 per segment, 100 waypoints); denser toward the
+waypoints (t − 0.6 t(1 − t)(1 − 2t)): 15 % less excess at the default counts (1000 waypoints), mixed on
+60 random short paths (worst 1.059 against 1.045); the ideal count per segment (from each segment's
+measured excess): 18 % fewer intervals at best. In the kernel, division-free or branch-free row loops and
+a Newton or envelope walk instead of Seidel's method measured no faster.
 """
 
 from __future__ import annotations
