@@ -3,13 +3,15 @@ limits: durations, their ratio, compute times, their ratio, and whether each res
 when checked densely.
 
     pip install 'toolpath[bench]'            # toppra
-    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid 1,4] [--per-segment K]
+    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid default,1,4] [--per-segment K]
 
 The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in 2D, split at no
 corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still changes as the
-grid is refined), ours the library's default grid ("auto": 16 to 96 intervals per segment from the
+grid is refined), or with ``default`` the grid TOPP-RA chooses itself (``propose_gridpoints``, its default
+error 1e-3 and at least 100 points; the table shows "dK", K its points per segment), ours the
+library's default grid ("auto": 16 to 96 intervals per segment from the
 segment's parameter speed, see toolpath.motion.feed_passes.adaptive_counts) or ``--per-segment`` K;
 "vs fine" is our duration over ours at ``--fine`` (192) per segment; "matched" the coarsest grid of
 :data:`LADDER` whose duration is within 1 % of TOPP-RA's or shorter (the issue's criterion: as short a
@@ -28,6 +30,17 @@ average 6.6-7.0 during the run, so CPU times vary by up to 2x between runs; TOPP
          1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0062 s   49.6x   1.736 / 1.0000
          4         586.76      auto     535.98   0.9135  1.0089    1.669 s    0.0371 s   45.0x   2.335 / 1.0000
          4         586.76        6      568.80   0.9694  1.0707    1.669 s    0.0113 s  147.3x   2.335 / 1.0000
+
+TOPP-RA on the grid it chooses itself, the way it runs when given no grid (``--sizes 100,10000
+--toppra-grid default,1,4`` in one run, load average 5.4):
+
+    waypoints  grid/seg  T toppra s  T ours s  ratio   CPU toppra  CPU ours  speed-up  violation
+       100       42       5.3999     5.4157  1.0029    1.125 s    0.0013 s    860x   1.369 / 1.0000
+     10000       33     537.7883   535.9779  0.9966   59.317 s    0.0350 s   1695x   1.529 / 1.0000
+
+(ours on its default grid; violation: TOPP-RA's dense / ours; at 1 kHz TOPP-RA's is 1.159 and 1.227)
+
+(in the same run TOPP-RA at 1 point per segment: 0.400 s, 11.4x; at 4: 1.393 s, 39.8x).
 
 (violation: TOPP-RA's / ours. The same durations as before the kernel evaluated each grid node once and the
 Python around it was trimmed — the profile is the same bit for bit — and 0.0404 s then: 7.6x.)
@@ -130,9 +143,11 @@ def run_toppra(pieces, per_segment: int):
     acc = constraint.JointAccelerationConstraint(np.column_stack([-AMAX, AMAX]))
     trajs, total, elapsed = [], 0.0, 0.0
     for c in pieces:
-        u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
-        grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
-        grid[-1] = c.knots[-1]
+        grid = None                     # per_segment None: TOPP-RA's own grid (propose_gridpoints)
+        if per_segment is not None:
+            u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
+            grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
+            grid[-1] = c.knots[-1]
         t0 = time.process_time()
         inst = algo.TOPPRA([vel, acc], knot_path(c), gridpoints=grid, solver_wrapper="seidel",
                            parametrizer=PARAMETRIZER)
@@ -140,7 +155,7 @@ def run_toppra(pieces, per_segment: int):
         elapsed += time.process_time() - t0
         if traj is None:
             return None, elapsed, None
-        trajs.append((traj, len(grid) - 1))
+        trajs.append((traj, len(inst.gridpoints) - 1))
         total += traj.duration
     return total, elapsed, trajs
 
@@ -196,7 +211,8 @@ def ours(pieces, per_segment: int | None, repeat: int):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000")
-    ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list)")
+    ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list; "
+                    "'default': TOPP-RA's own choice, propose_gridpoints with its default error 1e-3)")
     ap.add_argument("--per-segment", type=int, default=None,
                     help="our intervals per segment (default: the library's default grid, adaptive)")
     ap.add_argument("--fine", type=int, default=192, help="our fine grid (intervals per segment), for ours/fine")
@@ -206,7 +222,7 @@ def main(argv=None):
         import toppra  # noqa: F401
     except ImportError:
         sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
-    grids = [int(g) for g in str(args.toppra_grid).split(",")]
+    grids = [None if g == "default" else int(g) for g in str(args.toppra_grid).split(",")]
     label = "auto" if args.per_segment is None else str(args.per_segment)
     print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {label} (auto: the default "
           f"grid), fine {args.fine}/segment, and ours matched: the coarsest of {LADDER} whose duration is "
@@ -221,6 +237,8 @@ def main(argv=None):
         checked = {}
         for grid in grids:
             duration, elapsed, trajs = run_toppra(pieces, grid)
+            if grid is None:
+                grid = f"d{sum(n for _, n in trajs) / sum(c.n_segments for c in pieces):.0f}" if trajs else "d"
             if duration is None:
                 print(f"{n:>9} {grid:>4} TOPP-RA failed; ours {default[0].duration:.4f} s in {default[1]:.4f} s")
                 continue
