@@ -3,13 +3,15 @@ limits: durations, their ratio, compute times, their ratio, and whether each res
 when checked densely.
 
     pip install 'toolpath[bench]'            # toppra
-    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid 1,4] [--per-segment K]
+    python benchmarks/motion_topp.py [--sizes 100,1000,10000] [--toppra-grid default,1,4] [--per-segment K]
 
 The paths are certified wiggly x-monotone walks (:func:`walk`, seed per size) in 2D, split at no
 corner; both planners get the same curve, TOPP-RA as a path in the curve's knot parameter (the exact
 Catmull-Rom segments, not a spline through samples), each piece rest to rest. TOPP-RA's grid has
 ``--toppra-grid`` points per segment (uniform in the knot parameter; its duration still changes as the
-grid is refined), ours the library's default grid ("auto": 16 to 96 intervals per segment from the
+grid is refined), or with ``default`` the grid TOPP-RA chooses itself (``propose_gridpoints``, its default
+error 1e-3 and at least 100 points; the table shows "dK", K its points per segment), ours the
+library's default grid ("auto": 16 to 96 intervals per segment from the
 segment's parameter speed, see toolpath.motion.feed_passes.adaptive_counts) or ``--per-segment`` K;
 "vs fine" is our duration over ours at ``--fine`` (192) per segment; "matched" the coarsest grid of
 :data:`LADDER` whose duration is within 1 % of TOPP-RA's or shorter (the issue's criterion: as short a
@@ -20,24 +22,51 @@ is the largest ratio |v_i|/vmax_i, |a_i|/amax_i found at 40 samples per grid int
 derivatives from its own output trajectory, ParametrizeSpline; ours from Profile.evaluate), then the
 same from finite differences of positions at 1 kHz.
 
-Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, so
-CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
+Measured at 10^4 waypoints (``--sizes 10000 --toppra-grid 1,4``; 2 cores shared with 5 other jobs, load
+average 6.6-7.0 during the run, so CPU times vary by up to 2x between runs; TOPP-RA 0.6.10, seidel solver):
 
     TOPP-RA grid  T toppra s  ours/seg  T ours s  ratio  vs fine  CPU toppra  CPU ours  speed-up  violation
-         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0404 s    7.6x   1.736 / 1.0000
-         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0080 s   38.4x   1.736 / 1.0000
-         4         586.76      auto     535.98   0.9135  1.0089    1.535 s    0.0404 s   38.0x   2.335 / 1.0000
-         4         586.76        6      568.80   0.9694  1.0707    1.535 s    0.0119 s  128.7x   2.335 / 1.0000
+         1         741.77      auto     535.98   0.7226  1.0089    0.308 s    0.0371 s    8.3x   1.736 / 1.0000
+         1         741.77        2      683.94   0.9220  1.2874    0.308 s    0.0062 s   49.6x   1.736 / 1.0000
+         4         586.76      auto     535.98   0.9135  1.0089    1.669 s    0.0371 s   45.0x   2.335 / 1.0000
+         4         586.76        6      568.80   0.9694  1.0707    1.669 s    0.0113 s  147.3x   2.335 / 1.0000
 
-(violation: TOPP-RA's / ours.)
+TOPP-RA on the grid it chooses itself, the way it runs when given no grid (``--sizes 100,10000
+--toppra-grid default,1,4`` in one run, load average 5.4):
+
+    waypoints  grid/seg  T toppra s  T ours s  ratio   CPU toppra  CPU ours  speed-up  violation
+       100       42       5.3999     5.4157  1.0029    1.125 s    0.0013 s    860x   1.369 / 1.0000
+     10000       33     537.7883   535.9779  0.9966   59.317 s    0.0350 s   1695x   1.529 / 1.0000
+
+(ours on its default grid; violation: TOPP-RA's dense / ours; at 1 kHz TOPP-RA's is 1.159 and 1.227)
+
+(in the same run TOPP-RA at 1 point per segment: 0.400 s, 11.4x; at 4: 1.393 s, 39.8x).
+
+(violation: TOPP-RA's / ours. The same durations as before the kernel evaluated each grid node once and the
+Python around it was trimmed — the profile is the same bit for bit — and 0.0404 s then: 7.6x.)
 
 At one point per segment TOPP-RA's motion is both longer and over the limits (1.74x): its grid misses
 what happens between waypoints. Our cost is in the C passes, about 0.13 us per interval (235 000 at
-10^4 waypoints by default; the Python around them is 1-4 ms). The default grid is 0.9 % above our
+10^4 waypoints by default; the Python around them is 1.5-3 ms). The default grid is 0.9 % above our
 fine grid (the discretization's convergence is first order where acceleration binds, between h and
 h^1.5 measured, mostly on accelerating arcs; 24 per segment everywhere: 240 000 intervals, 1.02 %).
 TOPP-RA at 16-64 points per segment comes within 0.8 % of our default (ratio 0.9925-1.0038 at 100
 and 1000 waypoints), at 90x to 670x our CPU time.
+
+What would not make the default 3x cheaper (issue 22; measured on these walks, excess over a fine grid):
+the Bernstein hull is not the loss — the same passes with the limits checked at 33 points per interval
+(not sound) are only 1-3 % closer (100 waypoints, 8 and 16 per segment: 3.60 % / 1.45 % against 3.66 % /
+1.46 %); σ̇² quadratic per interval (σ̈ linear, a third unknown per interval; prototyped with a general
+LP solver per interval) converges faster, 0.89 % at 8 per segment on 1000 waypoints (8 012 intervals,
+against 0.87 % for the default's 22 986), but every interval's LP then has 3 unknowns and about 24 rows
+instead of 2 and 18: the present kernel made to solve a full 2-unknown LP in both passes (a lower bound
+of that cost) takes 1.65x as long per interval (244 against 148 ns), so the gain would be 1.75x at the
+very most and likely 1-1.5x; v² instead of σ̇² linear per interval: 25-30 % less excess; intervals
+uniform in arc length: worse (4.3 % against 3.7 % at 8 per segment, 100 waypoints); denser toward the
+waypoints (t − 0.6 t(1 − t)(1 − 2t)): 15 % less excess at the default counts (1000 waypoints), mixed on
+60 random short paths (worst 1.059 against 1.045); the ideal count per segment (from each segment's
+measured excess): 18 % fewer intervals at best. In the kernel, division-free or branch-free row loops and
+a Newton or envelope walk instead of Seidel's method measured no faster.
 """
 
 from __future__ import annotations
@@ -114,9 +143,11 @@ def run_toppra(pieces, per_segment: int):
     acc = constraint.JointAccelerationConstraint(np.column_stack([-AMAX, AMAX]))
     trajs, total, elapsed = [], 0.0, 0.0
     for c in pieces:
-        u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
-        grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
-        grid[-1] = c.knots[-1]
+        grid = None                     # per_segment None: TOPP-RA's own grid (propose_gridpoints)
+        if per_segment is not None:
+            u = np.linspace(0, c.n_segments, c.n_segments * per_segment + 1)
+            grid = np.interp(u, np.arange(c.n_segments + 1), c.knots)
+            grid[-1] = c.knots[-1]
         t0 = time.process_time()
         inst = algo.TOPPRA([vel, acc], knot_path(c), gridpoints=grid, solver_wrapper="seidel",
                            parametrizer=PARAMETRIZER)
@@ -124,7 +155,7 @@ def run_toppra(pieces, per_segment: int):
         elapsed += time.process_time() - t0
         if traj is None:
             return None, elapsed, None
-        trajs.append((traj, len(grid) - 1))
+        trajs.append((traj, len(inst.gridpoints) - 1))
         total += traj.duration
     return total, elapsed, trajs
 
@@ -180,7 +211,8 @@ def ours(pieces, per_segment: int | None, repeat: int):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", default="100,1000,10000")
-    ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list)")
+    ap.add_argument("--toppra-grid", default="4", help="TOPP-RA grid points per segment (comma list; "
+                    "'default': TOPP-RA's own choice, propose_gridpoints with its default error 1e-3)")
     ap.add_argument("--per-segment", type=int, default=None,
                     help="our intervals per segment (default: the library's default grid, adaptive)")
     ap.add_argument("--fine", type=int, default=192, help="our fine grid (intervals per segment), for ours/fine")
@@ -190,7 +222,7 @@ def main(argv=None):
         import toppra  # noqa: F401
     except ImportError:
         sys.exit("needs TOPP-RA: pip install 'toolpath[bench]' (or pip install toppra)")
-    grids = [int(g) for g in str(args.toppra_grid).split(",")]
+    grids = [None if g == "default" else int(g) for g in str(args.toppra_grid).split(",")]
     label = "auto" if args.per_segment is None else str(args.per_segment)
     print(f"C kernel: {kernel_available()}; TOPP-RA grids {grids}/segment, ours {label} (auto: the default "
           f"grid), fine {args.fine}/segment, and ours matched: the coarsest of {LADDER} whose duration is "
@@ -205,6 +237,8 @@ def main(argv=None):
         checked = {}
         for grid in grids:
             duration, elapsed, trajs = run_toppra(pieces, grid)
+            if grid is None:
+                grid = f"d{sum(n for _, n in trajs) / sum(c.n_segments for c in pieces):.0f}" if trajs else "d"
             if duration is None:
                 print(f"{n:>9} {grid:>4} TOPP-RA failed; ours {default[0].duration:.4f} s in {default[1]:.4f} s")
                 continue

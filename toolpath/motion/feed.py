@@ -29,17 +29,18 @@ squared speeds within ``vmax²`` (``feed²``), so the limits hold at every point
 very motion the profile describes (:meth:`Profile.evaluate` evaluates exactly that motion).
 
 **How close to optimal.** The hull overestimates a polynomial's range by only O(h²) on an interval of
-width h, but the largest admissible σ̈ changes along an interval, and one σ̈ for all of it must suit
-its worst point: where an acceleration limit binds, the duration converges as O(h) (TOPP-RA's grid has
-the same order, from the other side: it checks the limits at grid points only; measured here between
-h and h^1.5, mostly on the accelerating arcs). The constant grows with how much the parameter speed
-|C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives such segments more
-intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per segment, about 24 on
-average on certified walks); the duration came out 0.1–1.4 % above the limit of a fine grid (0.9 % on
-the benchmark's 10⁴-waypoint walk), and within 0.8 % of TOPP-RA's duration on the same curve at 16 to
-64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a whole interval
-(w is linear in σ), so the first and last interval of every piece are split into ``GRADED`` intervals
-halving toward the stop.
+width h (measured: the limits checked at 33 points per interval instead, which is not sound, close only
+1-3 % of the gap to a fine grid), but the largest admissible σ̈ changes along an interval, and one σ̈
+for all of it must suit its worst point: where an acceleration limit binds, the duration converges as
+O(h) (TOPP-RA's grid has the same order, from the other side: it checks the limits at grid points only;
+measured here between h and h^1.5, mostly on the accelerating arcs). The constant grows with how much
+the parameter speed |C'(σ)| varies inside a segment (uneven edge lengths), so the default grid gives
+such segments more intervals (:func:`~toolpath.motion.feed_passes.adaptive_counts`: 16 to 96 per
+segment, about 24 on average on certified walks); the duration came out 0.1–1.4 % above the limit of a
+fine grid (0.9 % on the benchmark's 10⁴-waypoint walk), and within 0.8 % of TOPP-RA's duration on the
+same curve at 16 to 64 grid points per segment (``benchmarks/motion_topp.py``). A ramp from rest spans a
+whole interval (w is linear in σ), so the first and last interval of every piece are split into
+``GRADED`` intervals halving toward the stop.
 
 Jerk is not limited (the acceleration is piecewise constant in σ̈, so it steps at grid nodes).
 """
@@ -72,12 +73,14 @@ class Profile:
         self._g = grid
         self.w = w
         self.feed, self.vmax, self.amax = feed, vmax, amax
-        if not np.isfinite(dt).all():
+        self._dt = dt
+        self.times = np.empty(len(dt) + 1)
+        self.times[0] = 0.0
+        np.cumsum(dt, out=self.times[1:])
+        self.duration = float(self.times[-1])
+        if not np.isfinite(self.duration):          # the durations are >= 0: one inf makes the sum inf
             raise ValueError("no motion along the path satisfies these limits (a grid interval "
                              "would take forever)")
-        self._dt = dt
-        self.times = np.concatenate([[0.0], np.cumsum(dt)])
-        self.duration = float(self.times[-1])
         self.dim = grid.parts[0].dim
 
     @functools.cached_property
