@@ -22,18 +22,14 @@ arcs, expressions and parameters, rotary or extruder axes): an InputError names 
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from toolpath.errors import InputError
+from toolpath.io.gcodewords import MAX_LINE, Run, Words, program_lines
 from toolpath.waypoints import Waypoints
 
-__all__ = ["MAX_LINE", "RADIUS_RELATIVE", "RADIUS_TOLERANCE", "read_gcode", "read_words", "strip_comments"]
+__all__ = ["MAX_LINE", "RADIUS_RELATIVE", "RADIUS_TOLERANCE", "read_gcode"]
 
-_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
-_COMMENT = re.compile(r"\([^)]*\)")
-_O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")
 # Modal G words that change nothing the reader follows.
 _HARMLESS_G = {4, 17, 40, 49, 54, 55, 56, 57, 58, 59, 61, 61.1, 64, 80, 93, 94, 95, 97, 98, 99, 43}
 _REFUSED_G = {5: "G5 cubic splines", 5.1: "G5.1 quadratic splines", 5.2: "G5.2 NURBS blocks",
@@ -43,65 +39,11 @@ _REFUSED_G = {5: "G5 cubic splines", 5.1: "G5.1 quadratic splines", 5.2: "G5.2 N
               38.2: "G38.2 (probing)", 81: "a canned cycle", 82: "a canned cycle", 83: "a canned cycle",
               73: "a canned cycle", 76: "a canned cycle", 7: "G7 (lathe diameter mode)"}
 _IGNORED_LETTERS = set("FSTNM")
-#: Longest line LinuxCNC's interpreter reads ("Command too long" beyond, checked with rs274).
-MAX_LINE = 252
 #: CENTER_ARC_RADIUS_TOLERANCE at the strictest values LinuxCNC's INI accepts, per unit; LinuxCNC refuses
 #: an arc whose radii differ by more than 100 times this, or by more than this and 0.1 % of the radius.
 RADIUS_TOLERANCE = {"mm": 0.001, "in": 0.00004}
 RADIUS_RELATIVE = 0.001
-_INF = float("inf")
 _ARC_STEP = np.pi / 32        # linearized arcs: a chord per 5.6° (deviation ≤ 0.4 % of the radius)
-
-
-def strip_comments(raw: str, source: str, lineno: int) -> str:
-    """The code of one line: ``( … )`` comments and a ``;`` comment to the end removed, a leading ``/``
-    (block delete) dropped. A ``;`` inside parentheses is comment text (RS274NGC and Grbl both read it
-    so); an unbalanced parenthesis is refused."""
-    semi = raw.find(";")
-    paren = raw.find("(")
-    if 0 <= paren < semi:
-        text = _COMMENT.sub(" ", raw).split(";", 1)[0]
-    else:
-        text = raw if semi < 0 else raw[:semi]
-    if "(" in text:
-        text = _COMMENT.sub(" ", text)
-    if "(" in text or ")" in text:
-        raise InputError("unbalanced parenthesis (comments are '( … )' on one line)", source, lineno)
-    text = text.strip()
-    if text.startswith("/"):
-        text = text[1:].strip()
-    return text
-
-
-def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
-    """The (letter, value) words of one line's code; parameters, expressions and stray text refused."""
-    if "#" in text or "[" in text or "=" in text:
-        raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
-    found = _WORD.findall(text)
-    if not _WORD.sub("", text).strip():        # the common case: nothing but words
-        words = [(letter.upper(), float(value)) for letter, value in found]
-        if len(text) > 308 and any(abs(v) == _INF for _, v in words):   # 309 digits make a double inf
-            _refuse_infinite(words, source, lineno)
-        return words
-    words, pos = [], 0
-    for m in _WORD.finditer(text):
-        gap = text[pos:m.start()].strip()
-        if gap:
-            raise InputError(f"cannot read {gap[:30]!r} (expected words like X1.5)", source, lineno)
-        words.append((m.group(1).upper(), float(m.group(2))))
-        pos = m.end()
-    rest = text[pos:].strip()
-    if rest:
-        raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
-    if len(text) > 308 and any(abs(v) == _INF for _, v in words):
-        _refuse_infinite(words, source, lineno)
-    return words
-
-
-def _refuse_infinite(words, source: str, lineno: int) -> None:
-    """A number of 309 digits or more is infinite as a double: no machine position, feed or time."""
-    letter = next(a for a, v in words if abs(v) == _INF)
-    raise InputError(f"the {letter} word's number is beyond the range of a double (±1.8e308)", source, lineno)
 
 
 def _check_radii(start, end, centre, units: str | None, source: str, lineno: int) -> None:
@@ -164,70 +106,70 @@ def _arc(pos, target, seen, arc_absolute: bool, ccw: bool, units, source, lineno
     return _arc_points(pos, target, centre, ccw, int(turns))
 
 
-def _lines(text):
-    """(line number, line) of a program given whole or as blocks of whole lines (``TextStream``)."""
-    if isinstance(text, str):
-        text = [text.replace("\r\n", "\n").replace("\r", "\n")]
-    number = 0
-    carry = ""
-    for block in text:
-        lines = (carry + block).split("\n")
-        carry = lines.pop()
-        for line in lines:
-            number += 1
-            yield number, line
-    if carry:
-        yield number + 1, carry
+class _Cut:
+    """One run of consecutive feed moves: its points and their lines, gathered one by one or a
+    stretch at a time."""
+
+    def __init__(self, start: np.ndarray, line: int):
+        self._points, self._lines = [start.reshape(1, 3)], [np.array([line], dtype=np.int64)]
+        self._p: list = []
+        self._l: list = []
+
+    def add(self, point, line: int) -> None:
+        self._p.append(point)
+        self._l.append(line)
+
+    def extend(self, points: np.ndarray, lines: np.ndarray) -> None:
+        self._flush()
+        self._points.append(points)
+        self._lines.append(lines)
+
+    def _flush(self) -> None:
+        if self._p:
+            self._points.append(np.array(self._p, dtype=float).reshape(-1, 3))
+            self._lines.append(np.array(self._l, dtype=np.int64))
+            self._p, self._l = [], []
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        self._flush()
+        return _trim(np.concatenate(self._points), np.concatenate(self._lines))
 
 
-def read_gcode(text, source: str = "<input>") -> Waypoints:
-    """Waypoints from the feed moves of a G-code program (see the module docstring for the rules).
+class _Reader:
+    """The modal state of a program read as waypoints, and its cutting runs so far."""
 
-    ``text`` is the whole program, or an iterator of blocks of whole lines (read once)."""
-    pos = np.zeros(3)
-    absolute, arc_absolute = True, False
-    units = None
-    motion = None                 # 0, 1, 2, 3
-    feed, inverse_time = None, False
-    saw_z = False
-    runs: list[list] = []         # each: list of (point, line) of consecutive feed moves
-    current: list | None = None
-    percent, ended = False, False     # an opening "%" (LinuxCNC: the program then ends at the next one)
-    for lineno, raw in _lines(text):
-        if len(raw) > MAX_LINE:
-            raise InputError(f"line longer than {MAX_LINE} characters (LinuxCNC: command too long)",
-                             source, lineno)
-        text_line = strip_comments(raw, source, lineno)
-        if not text_line:
-            continue
-        if text_line == "%":
-            if percent:
-                ended = True
-                break                 # the closing "%": what follows is not run
-            percent = True
-            continue
-        if _O_WORD.match(text_line):
-            raise InputError("O-word subroutines and control flow are not read; expand the program "
-                             "first", source, lineno)
-        words = read_words(text_line, source, lineno)
-        seen: dict[str, float] = {}
-        gs: list[float] = []
-        ended = False
-        for letter, value in words:
-            if letter == "G":
-                gs.append(round(value, 1))
-                continue
-            if letter == "M" and value in (2, 30):
-                ended = True
-            if letter == "M" and value in (98, 99):
-                raise InputError(f"subroutine calls and returns (M{value:g}) are not read; expand the "
-                                 "program first", source, lineno)
-            if letter == "O":
-                raise InputError("O-word subroutines and control flow are not read; expand the program "
-                                 "first", source, lineno)
-            if letter in seen and letter not in "M":
-                raise InputError(f"the word {letter} appears twice on one line", source, lineno)
-            seen[letter] = value
+    def __init__(self, source: str):
+        self.source = source
+        self.pos = np.zeros(3)
+        self.absolute, self.arc_absolute = True, False
+        self.units = None
+        self.motion = None                 # 0, 1, 2, 3
+        self.feed, self.inverse_time = None, False
+        self.saw_z = False
+        self.runs: list[_Cut] = []         # each: the consecutive feed moves between rapids
+        self.current: _Cut | None = None
+
+    def stretch(self, run: Run) -> None:
+        """Lines of axis words alone: a stretch of G0 or G1 moves in G90 at once, else line by line."""
+        feeding = self.feed is not None and self.feed > 0 and not self.inverse_time
+        if self.motion not in (0, 1) or not self.absolute or (self.motion == 1 and not feeding):
+            for words in run.words():
+                self.line(words)
+            return
+        targets = run.positions(self.pos)
+        self.saw_z |= bool((run.xyz[:, 2] == run.xyz[:, 2]).any())
+        if self.motion == 0:
+            self.current = None
+        else:
+            if self.current is None:
+                self.current = _Cut(self.pos.copy(), int(run.lines[0]))
+                self.runs.append(self.current)
+            self.current.extend(targets, run.lines)
+        self.pos = targets[-1].copy()
+
+    def line(self, w: Words) -> bool:
+        """Follow one line; True at the program's end (M2/M30)."""
+        source, lineno, gs, seen = self.source, w.line, w.gs, w.seen
         new_motion = None
         for g in gs:
             g = int(g) if g == int(g) else g
@@ -238,14 +180,14 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
                 new_motion = g
             elif g in (20, 21):
                 u = "in" if g == 20 else "mm"
-                if units is not None and units != u and runs:
+                if self.units is not None and self.units != u and self.runs:
                     raise InputError("the program switches between G20 and G21 after moving; "
                                      "toolpath reads one unit throughout", source, lineno)
-                units = u
+                self.units = u
             elif g in (90, 91):
-                absolute = g == 90
+                self.absolute = g == 90
             elif g in (90.1, 91.1):
-                arc_absolute = g == 90.1
+                self.arc_absolute = g == 90.1
             elif g in _HARMLESS_G:
                 pass
             elif g in _REFUSED_G:
@@ -256,15 +198,14 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
         if 4 in gs and not seen.get("P", -1) >= 0:
             raise InputError("G4 needs P (the dwell in seconds, zero or more): LinuxCNC refuses it", source,
                              lineno)
-        if len(gs) > 1 and (sum(g in (20, 21) for g in gs) > 1 or sum(g in (90, 91) for g in gs) > 1):
-            raise InputError("contradictory modal words on one line (G20/G21 or G90/G91)", source, lineno)
         if new_motion is not None:
-            motion = new_motion
+            self.motion = new_motion
+        motion = self.motion
         for g in gs:
             if g in (93, 94, 95):
-                inverse_time = g == 93
+                self.inverse_time = g == 93
         if "F" in seen:
-            feed = seen["F"]
+            self.feed = seen["F"]
         axes = [a for a in "XYZ" if a in seen]
         arc = motion in (2, 3) and bool(axes)
         if motion in (2, 3) and not axes and any(w in seen for w in "IJP"):
@@ -284,58 +225,69 @@ def read_gcode(text, source: str = "<input>") -> Waypoints:
             raise InputError(f"the word {letter} (axis or parameter toolpath cannot follow) is not "
                              "supported", source, lineno)
         if axes:
-            if motion is None:
-                raise InputError("axis words before any motion mode (G0/G1)", source, lineno)
-            target = pos.copy()
-            for k, a in enumerate("XYZ"):
-                if a in seen:
-                    target[k] = seen[a] if absolute else pos[k] + seen[a]
-            saw_z |= "Z" in seen
-            if motion != 0 and (feed is None or feed <= 0 or (inverse_time and "F" not in seen)):
-                raise InputError("a feed move with no feed rate (F) set: LinuxCNC refuses it", source,
-                                 lineno)
-            if motion == 0:
-                current = None
+            self._move(motion, seen, source, lineno)
+        return any(m in (2, 30) for m in w.ms)
+
+    def _move(self, motion, seen, source: str, lineno: int) -> None:
+        if motion is None:
+            raise InputError("axis words before any motion mode (G0/G1)", source, lineno)
+        pos = self.pos
+        target = pos.copy()
+        for k, a in enumerate("XYZ"):
+            if a in seen:
+                target[k] = seen[a] if self.absolute else pos[k] + seen[a]
+        self.saw_z |= "Z" in seen
+        feed = self.feed
+        if motion != 0 and (feed is None or feed <= 0 or (self.inverse_time and "F" not in seen)):
+            raise InputError("a feed move with no feed rate (F) set: LinuxCNC refuses it", source,
+                             lineno)
+        if motion == 0:
+            self.current = None
+        else:
+            if self.current is None:
+                self.current = _Cut(pos.copy(), lineno)
+                self.runs.append(self.current)
+            if motion == 1:
+                self.current.add(target, lineno)
             else:
-                if current is None:
-                    current = [(pos.copy(), lineno)]
-                    runs.append(current)
-                if motion == 1:
-                    current.append((target, lineno))
-                else:
-                    for p in _arc(pos, target, seen, arc_absolute, motion == 3, units, source, lineno):
-                        current.append((p, lineno))
-            pos = target
-        if ended:
+                for p in _arc(pos, target, seen, self.arc_absolute, motion == 3, self.units, source, lineno):
+                    self.current.add(p, lineno)
+        self.pos = target
+
+
+def read_gcode(text, source: str = "<input>") -> Waypoints:
+    """Waypoints from the feed moves of a G-code program (see the module docstring for the rules).
+
+    ``text`` is the whole program, or an iterator of blocks of whole lines (read once)."""
+    reader = _Reader(source)
+    for item in program_lines(text, source, MAX_LINE):
+        if isinstance(item, Run):
+            reader.stretch(item)
+        elif reader.line(item):
             break
-    if percent and not ended:
-        raise InputError("the program opens with '%' but has no closing '%' or M2/M30 (LinuxCNC: file ended "
-                         "with no percent sign)", source)
-    runs = [_trim(r) for r in runs]
-    runs = [r for r in runs if len(r) >= 2]
+    runs = [r.arrays() for r in reader.runs]
+    runs = [r for r in runs if len(r[0]) >= 2]
     if not runs:
         raise InputError("no feed moves (G1/G2/G3) to read as a path", source)
     if len(runs) > 1:
         raise InputError(f"the program has {len(runs)} separate cutting runs (feed moves between rapids, "
                          f"starting at lines {', '.join(str(r[1][1]) for r in runs[:5])}); "
-                         "toolpath smooths one path: split the program", source, runs[1][1][1])
-    run = runs[0]
-    pts = np.array([p for p, _ in run])
-    lines = np.array([ln for _, ln in run], dtype=np.int64)
-    if not saw_z:
+                         "toolpath smooths one path: split the program", source, int(runs[1][1][1]))
+    pts, lines = runs[0]
+    if not reader.saw_z:
         pts = pts[:, :2]
     warnings = []
-    if units == "in":
+    if reader.units == "in":
         warnings.append(f"{source}: coordinates are in inches (G20) and are kept in inches")
-    return Waypoints(pts, lines, source, None, ("x", "y", "z")[: pts.shape[1]], warnings, units)
+    return Waypoints(pts, lines, source, None, ("x", "y", "z")[: pts.shape[1]], warnings, reader.units)
 
 
-def _trim(run: list) -> list:
+def _trim(points: np.ndarray, lines: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop a plunge at the start and a retract at the end (feed moves along Z alone)."""
-    def z_only(a, b):
-        return a[0][0] == b[0][0] and a[0][1] == b[0][1] and a[0][2] != b[0][2]
-    while len(run) >= 2 and z_only(run[0], run[1]):
-        run = run[1:]
-    while len(run) >= 2 and z_only(run[-2], run[-1]):
-        run = run[:-1]
-    return run
+    d = np.diff(points, axis=0)
+    z_only = (d[:, 0] == 0) & (d[:, 1] == 0) & (d[:, 2] != 0)      # z_only[i]: points i to i + 1
+    head = len(z_only) if z_only.all() else int(np.argmin(z_only))
+    z_only = z_only[head:]
+    tail = len(z_only) if z_only.all() else int(np.argmin(z_only[::-1]))
+    keep = slice(head, len(points) - tail)
+    return points[keep], lines[keep]

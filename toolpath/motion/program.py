@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toolpath.errors import InputError
-from toolpath.io.gcodein import read_words, strip_comments
+from toolpath.io.gcodewords import Run, Words, program_lines
 
 __all__ = ["KIND_NAMES", "MAX_TURNS", "MAX_WORD", "MM_PER_INCH", "Moves", "read_program"]
 
@@ -89,8 +89,10 @@ _PLANE_AXES = {17: (0, 1, 2), 18: (2, 0, 1), 19: (1, 2, 0)}
 _OFFSET_LETTER = {0: "I", 1: "J", 2: "K"}
 
 
-def read_program(text: str, source: str = "<input>") -> Moves:
+def read_program(text, source: str = "<input>") -> Moves:
     """The moves of a G-code program (see the module docstring for what is understood).
+
+    ``text`` is the whole program, or an iterator of blocks of whole lines (read once).
 
     Examples
     --------
@@ -98,42 +100,71 @@ def read_program(text: str, source: str = "<input>") -> Moves:
     >>> m.kind.tolist(), m.end[0].tolist(), float(m.feed[0]), float(m.dwell[1])
     ([1, 4], [10.0, 0.0, 0.0], 600.0, 0.5)
     """
-    pos = [0.0, 0.0, 0.0]          # a list: per-line numpy calls would dominate a long program
-    scale = 1.0                     # G21 mm; G20 inch
-    absolute, arc_absolute = True, False
-    motion: int | None = None
-    plane = 17
-    feed = None                     # mm/min (G94) or 1/min (G93), as programmed in the current units
-    inverse = False
-    blend = math.inf
-    mirror = None                   # after a G5: the next G5's first control point if it gives no I J
-    rows: list[tuple] = []
-    percent = False                 # an opening "%": the program ends at the next one (LinuxCNC)
-    for lineno, raw in enumerate(text.splitlines(), 1):
-        line = strip_comments(raw, source, lineno)
-        if not line:
-            continue
-        if line == "%":
-            if percent:
-                break
-            percent = True
-            continue
-        words = read_words(line, source, lineno)
-        seen: dict[str, float] = {}
-        gs: list[float] = []
-        ms: list[float] = []
-        for letter, value in words:
-            if letter == "G":
-                gs.append(round(value, 1))
-            elif letter == "M":
-                ms.append(value)
-            elif letter in seen:
-                raise InputError(f"the word {letter} appears twice on one line", source, lineno)
-            elif letter in "XYZIJKRPQ" and abs(value) > MAX_WORD:
+    state = _Program(source)
+    for item in program_lines(text, source):
+        if isinstance(item, Run):
+            state.stretch(item)
+        elif state.line(item):
+            break
+    state.flush()
+    n = sum(len(c["kind"]) for c in state.chunks)
+    fields = {k: np.concatenate([c[k] for c in state.chunks]) if state.chunks else _EMPTY[k].copy()
+              for k in _EMPTY}
+    return Moves(**fields, hint=np.zeros(n), source=source)
+
+
+class _Program:
+    """The modal state of a program being read, and its moves so far (rows, packed in chunks)."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.pos = [0.0, 0.0, 0.0]      # a list: per-line numpy calls would dominate a long program
+        self.scale = 1.0                # G21 mm; G20 inch
+        self.absolute, self.arc_absolute = True, False
+        self.motion: int | None = None
+        self.plane = 17
+        self.feed = None                # mm/min (G94) or 1/min (G93), as programmed in the current units
+        self.inverse = False
+        self.blend = math.inf
+        self.mirror = None              # after a G5: the next G5's first control point if it gives no I J
+        self.rows: list[tuple] = []
+        self.chunks: list[dict] = []
+
+    def flush(self) -> None:
+        if self.rows:
+            self.chunks.append(_pack(self.rows))
+            self.rows = []
+
+    def stretch(self, run: Run) -> None:
+        """Lines of axis words alone: a stretch of G0 or G1 (G94) moves in G90 at once, else line by line
+        (its words are below 1e26: no magnitude to refuse)."""
+        motion = self.motion
+        if motion not in (RAPID, LINE) or not self.absolute or self.inverse or (motion == LINE and self.feed is None):
+            for words in run.words():
+                self.line(words)
+            return
+        ends = run.positions(self.pos, self.scale)
+        starts = np.vstack([np.array(self.pos, dtype=float)[None], ends[:-1]])
+        moved = (ends != starts).any(axis=1)
+        self.flush()
+        k = int(moved.sum())
+        f = 0.0 if motion == RAPID else self.feed * self.scale
+        self.chunks.append(dict(kind=np.full(k, motion, np.int8), start=starts[moved], end=ends[moved],
+                                centre=starts[moved], plane=np.full(k, self.plane, np.int16),
+                                turns=np.zeros(k, np.int64), feed=np.full(k, f), inverse=np.zeros(k, bool),
+                                dwell=np.zeros(k), blend=np.full(k, self.blend), line=run.lines[moved],
+                                control=np.zeros((k, 4))))
+        self.mirror = None
+        self.pos = ends[-1].tolist()
+
+    def line(self, w: Words) -> bool:
+        """Follow one line; True at the program's end (M2/M30)."""
+        source, lineno, gs, ms = self.source, w.line, w.gs, w.ms
+        seen = w.seen
+        for letter, value in seen.items():
+            if letter in "XYZIJKRPQ" and abs(value) > MAX_WORD:
                 raise InputError(f"{letter}{value:g}: beyond the magnitude timed ({MAX_WORD:g}; its squares "
                                  "would overflow)", source, lineno)
-            else:
-                seen[letter] = value
         new_motion, dwell_here = None, False
         for g in gs:
             g = int(g) if g == int(g) else g
@@ -146,25 +177,25 @@ def read_program(text: str, source: str = "<input>") -> Moves:
             elif g == 4:
                 dwell_here = True
             elif g in (20, 21):
-                scale = MM_PER_INCH if g == 20 else 1.0
+                self.scale = MM_PER_INCH if g == 20 else 1.0
             elif g in (90, 91):
-                absolute = g == 90
+                self.absolute = g == 90
             elif g in (90.1, 91.1):
-                arc_absolute = g == 90.1
+                self.arc_absolute = g == 90.1
             elif g in (17, 18, 19):
-                plane = g
+                self.plane = g
             elif g in (93, 94):
-                if (g == 93) != inverse:
-                    feed = None      # a new feed mode needs a new F (G93 every block anyway)
-                inverse = g == 93
+                if (g == 93) != self.inverse:
+                    self.feed = None      # a new feed mode needs a new F (G93 every block anyway)
+                self.inverse = g == 93
             elif g == 61:
-                blend = 0.0
+                self.blend = 0.0
             elif g == 61.1:
-                blend = -1.0
+                self.blend = -1.0
             elif g == 64:
-                blend = seen["P"] * scale if "P" in seen else math.inf
+                self.blend = seen["P"] * self.scale if "P" in seen else math.inf
             elif g == 80:
-                motion = None
+                self.motion = None
             elif g in _HARMLESS_G:
                 pass
             elif g in _REFUSED_G:
@@ -185,51 +216,55 @@ def read_program(text: str, source: str = "<input>") -> Moves:
         if "F" in seen:
             if not seen["F"] > 0:
                 raise InputError(f"F{seen['F']:g}: a feed must be more than zero", source, lineno)
-            feed = seen["F"]
+            self.feed = seen["F"]
+        pos, plane, blend = self.pos, self.plane, self.blend
         if any(m in _SYNC_M for m in ms):
-            rows.append((SYNC, pos, pos, None, plane, 0, 0.0, False, 0.0, blend, lineno, None))
+            self.rows.append((SYNC, pos, pos, None, plane, 0, 0.0, False, 0.0, blend, lineno, None))
         if dwell_here:
             if "P" not in seen or seen["P"] < 0:
                 raise InputError("G4 needs P (dwell seconds, zero or more)", source, lineno)
-            rows.append((DWELL, pos, pos, None, plane, 0, 0.0, False, seen["P"], blend, lineno, None))
+            self.rows.append((DWELL, pos, pos, None, plane, 0, 0.0, False, seen["P"], blend, lineno, None))
         if new_motion is not None:
-            motion = new_motion
+            self.motion = new_motion
+        motion = self.motion
         axes = [k for k, a in enumerate("XYZ") if a in seen]
         spline_words = motion == SPLINE and any(k in seen for k in "IJPQ")
         if axes or (spline_words and not dwell_here):   # G4 P1 X5: the dwell, then the move (rs274)
-            if motion is None:
-                raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
-            target = list(pos)
-            for k in axes:
-                v = seen["XYZ"[k]] * scale
-                target[k] = v if absolute else pos[k] + v
-            if motion != RAPID:
-                if feed is None:
-                    what = "G93 needs F on every move" if inverse else "a feed move with no feed rate (F)"
-                    raise InputError(what, source, lineno)
-                f = feed if inverse else feed * scale
-            else:
-                f = 0.0
-            centre, turns, control = None, 0, None
-            if motion in (CW, CCW):
-                centre, turns = _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source,
-                                            lineno)
-            elif motion == SPLINE:
-                control = _spline_controls(pos, target, seen, plane, scale, mirror, source, lineno)
-                mirror = (-seen["P"] * scale, -seen["Q"] * scale)
-            if motion in (CW, CCW, SPLINE) or target != pos:
-                rows.append((motion, pos, target, centre, plane, turns, f, inverse and motion != RAPID, 0.0,
-                             blend, lineno, control))
-            if motion != SPLINE:
-                mirror = None
-            pos = target
-            if inverse:
-                feed = None          # G93: F is for this block only
+            self._move(motion, axes, seen, lineno)
         elif motion in (CW, CCW) and any(k in seen for k in "IJKR") and not dwell_here:
             raise InputError("an arc without end point words", source, lineno)
-        if any(m in _END_M for m in ms):
-            break
-    return _pack(rows, source)
+        return any(m in _END_M for m in ms)
+
+    def _move(self, motion, axes, seen, lineno: int) -> None:
+        source, pos, scale, inverse = self.source, self.pos, self.scale, self.inverse
+        if motion is None:
+            raise InputError("axis words with no motion mode (G0/G1/G2/G3) in force", source, lineno)
+        target = list(pos)
+        for k in axes:
+            v = seen["XYZ"[k]] * scale
+            target[k] = v if self.absolute else pos[k] + v
+        if motion != RAPID:
+            if self.feed is None:
+                what = "G93 needs F on every move" if inverse else "a feed move with no feed rate (F)"
+                raise InputError(what, source, lineno)
+            f = self.feed if inverse else self.feed * scale
+        else:
+            f = 0.0
+        centre, turns, control = None, 0, None
+        if motion in (CW, CCW):
+            centre, turns = _arc_centre(pos, target, seen, self.plane, scale, self.arc_absolute, motion, source,
+                                        lineno)
+        elif motion == SPLINE:
+            control = _spline_controls(pos, target, seen, self.plane, scale, self.mirror, source, lineno)
+            self.mirror = (-seen["P"] * scale, -seen["Q"] * scale)
+        if motion in (CW, CCW, SPLINE) or target != pos:
+            self.rows.append((motion, pos, target, centre, self.plane, turns, f, inverse and motion != RAPID, 0.0,
+                              self.blend, lineno, control))
+        if motion != SPLINE:
+            self.mirror = None
+        self.pos = target
+        if inverse:
+            self.feed = None          # G93: F is for this block only
 
 
 def _arc_centre(pos, target, seen, plane, scale, arc_absolute, motion, source, lineno):
@@ -302,20 +337,24 @@ def _spline_controls(pos, target, seen, plane, scale, mirror, source, lineno):
     return (pos[0] + first[0], pos[1] + first[1], target[0] + seen["P"] * scale, target[1] + seen["Q"] * scale)
 
 
-def _pack(rows: list[tuple], source: str) -> Moves:
+_EMPTY = dict(kind=np.zeros(0, np.int8), start=np.zeros((0, 3)), end=np.zeros((0, 3)), centre=np.zeros((0, 3)),
+              plane=np.zeros(0, np.int16), turns=np.zeros(0, np.int64), feed=np.zeros(0), inverse=np.zeros(0, bool),
+              dwell=np.zeros(0), blend=np.zeros(0), line=np.zeros(0, np.int64), control=np.zeros((0, 4)))
+
+
+def _pack(rows: list[tuple]) -> dict:
+    """Moves' fields (but ``hint``) from rows read line by line."""
     n = len(rows)
-    kind = np.array([r[0] for r in rows], dtype=np.int8)
-    start = np.array([r[1] for r in rows], dtype=float).reshape(n, 3)
-    end = np.array([r[2] for r in rows], dtype=float).reshape(n, 3)
-    centre = np.array([r[3] if r[3] is not None else r[1] for r in rows], dtype=float).reshape(n, 3)
-    return Moves(kind=kind, start=start, end=end, centre=centre,
-                 plane=np.array([r[4] for r in rows], dtype=np.int16),
-                 turns=np.array([r[5] for r in rows], dtype=np.int64),
-                 feed=np.array([r[6] for r in rows], dtype=float),
-                 inverse=np.array([r[7] for r in rows], dtype=bool),
-                 dwell=np.array([r[8] for r in rows], dtype=float),
-                 blend=np.array([r[9] for r in rows], dtype=float),
-                 line=np.array([r[10] for r in rows], dtype=np.int64),
-                 control=np.array([r[11] if r[11] is not None else (0.0,) * 4 for r in rows],
-                                  dtype=float).reshape(n, 4),
-                 hint=np.zeros(n), source=source)
+    return dict(kind=np.array([r[0] for r in rows], dtype=np.int8),
+                start=np.array([r[1] for r in rows], dtype=float).reshape(n, 3),
+                end=np.array([r[2] for r in rows], dtype=float).reshape(n, 3),
+                centre=np.array([r[3] if r[3] is not None else r[1] for r in rows], dtype=float).reshape(n, 3),
+                plane=np.array([r[4] for r in rows], dtype=np.int16),
+                turns=np.array([r[5] for r in rows], dtype=np.int64),
+                feed=np.array([r[6] for r in rows], dtype=float),
+                inverse=np.array([r[7] for r in rows], dtype=bool),
+                dwell=np.array([r[8] for r in rows], dtype=float),
+                blend=np.array([r[9] for r in rows], dtype=float),
+                line=np.array([r[10] for r in rows], dtype=np.int64),
+                control=np.array([r[11] if r[11] is not None else (0.0,) * 4 for r in rows],
+                                 dtype=float).reshape(n, 4))

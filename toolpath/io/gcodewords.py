@@ -1,0 +1,236 @@
+"""The words of a G-code program, line by line: the one tokenizer of ``smooth``/``check`` (waypoints from
+feed moves, :mod:`toolpath.io.gcodein`) and ``time`` (every move, :mod:`toolpath.motion.program`).
+
+The rules both readers share, as LinuxCNC's interpreter (rs274) holds them: ``( … )`` and ``;``
+comments (an unbalanced parenthesis refused), block delete ``/``, N numbers; a ``%`` line opens the
+program and the next ``%`` ends it, and a program opened by ``%`` must end with the other ``%`` or with
+M2/M30 ("file ended with no percent sign"); parameters and expressions, O words and M98/M99 (subroutines
+and control flow), stray text, a word twice on one line (but G and M), numbers beyond a double, two
+words of one modal group on one line (G20/G21, G90/G91) are refused with the line. What a word *does*
+is the readers' business.
+
+Speed: a machine-written program is mostly lines of axis words alone (``X1.5 Y2 Z-1``, the motion
+modal). :func:`program_lines` finds those with one regular expression over a block of about 1 MB of
+lines and hands each stretch of them to the reader as one :class:`Run` of numbers (numpy parses them),
+so that a reader can move along a stretch at once; every other line is read one by one.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from toolpath.errors import InputError
+
+__all__ = ["MAX_LINE", "Run", "Words", "program_lines", "read_words", "strip_comments"]
+
+#: Longest line LinuxCNC's interpreter reads ("Command too long" beyond, checked with rs274).
+MAX_LINE = 252
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_COMMENT = re.compile(r"\([^)]*\)")
+_O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")
+_INF = float("inf")
+# A line of axis words alone, X Y Z in this order, each at most once, with an optional N number: spaces
+# and digits bounded so that such a line is never longer than MAX_LINE (longer lines, and numbers of
+# more digits, which may be beyond a double, go the general way). Any other line is captured whole.
+_SP = r"[ \t]{0,8}"
+_NUM = r"([-+]?(?:\d{1,25}(?:\.\d{0,25})?|\.\d{1,25}))"
+_PLAIN = re.compile(rf"^{_SP}(?:[Nn]{_SP}\d{{1,9}}{_SP})?(?:[Xx]{_SP}{_NUM}{_SP})?(?:[Yy]{_SP}{_NUM}{_SP})?"
+                    rf"(?:[Zz]{_SP}{_NUM})?{_SP}$|^(.*)$", re.M | re.A)
+_BLOCK = 1 << 20
+# Words of one modal group that may not share a line (rs274: "two G codes used from same modal group").
+_GROUPS = (((20, 21), "G20/G21 or G90/G91"), ((90, 91), "G20/G21 or G90/G91"))
+
+
+@dataclass
+class Words:
+    """One general line: its G numbers (rounded to 0.1, in order), M numbers, other words by letter."""
+
+    line: int
+    gs: list
+    ms: list
+    seen: dict
+
+
+@dataclass
+class Run:
+    """Consecutive lines of axis words alone: ``lines`` (n,) their numbers, ``xyz`` (n, 3) the X Y Z
+    words (NaN where a line has none)."""
+
+    lines: np.ndarray
+    xyz: np.ndarray
+
+    def positions(self, pos, scale: float = 1.0) -> np.ndarray:
+        """(n, 3) the absolute position after each line (G90), from ``pos`` before the first: each word
+        times ``scale``, a missing word keeps the axis where it was (modal), as line by line."""
+        xyz = self.xyz if scale == 1.0 else self.xyz * scale
+        have = ~np.isnan(xyz)
+        last = np.where(have, np.arange(len(xyz))[:, None], -1)
+        np.maximum.accumulate(last, axis=0, out=last)
+        return np.where(last >= 0, xyz[np.maximum(last, 0), np.arange(3)], np.asarray(pos, dtype=float))
+
+    def words(self):
+        """The same lines as :class:`Words`, for a reader that follows them one by one."""
+        for ln, row in zip(self.lines.tolist(), self.xyz.tolist()):
+            yield Words(ln, [], [], {a: v for a, v in zip("XYZ", row) if v == v})
+
+
+def strip_comments(raw: str, source: str, lineno: int) -> str:
+    """The code of one line: ``( … )`` comments and a ``;`` comment to the end removed, a leading ``/``
+    (block delete) dropped. A ``;`` inside parentheses is comment text (RS274NGC and Grbl both read it
+    so); an unbalanced parenthesis is refused."""
+    semi = raw.find(";")
+    paren = raw.find("(")
+    if 0 <= paren < semi:
+        text = _COMMENT.sub(" ", raw).split(";", 1)[0]
+    else:
+        text = raw if semi < 0 else raw[:semi]
+    if "(" in text:
+        text = _COMMENT.sub(" ", text)
+    if "(" in text or ")" in text:
+        raise InputError("unbalanced parenthesis (comments are '( … )' on one line)", source, lineno)
+    text = text.strip()
+    if text.startswith("/"):
+        text = text[1:].strip()
+    return text
+
+
+def read_words(text: str, source: str, lineno: int) -> list[tuple[str, float]]:
+    """The (letter, value) words of one line's code; parameters, expressions and stray text refused."""
+    if "#" in text or "[" in text or "=" in text:
+        raise InputError("parameters and expressions (#, [ ]) are not read; expand them first", source, lineno)
+    found = _WORD.findall(text)
+    if not _WORD.sub("", text).strip():        # the common case: nothing but words
+        words = [(letter.upper(), float(value)) for letter, value in found]
+        if len(text) > 308 and any(abs(v) == _INF for _, v in words):   # 309 digits make a double inf
+            _refuse_infinite(words, source, lineno)
+        return words
+    words, pos = [], 0
+    for m in _WORD.finditer(text):
+        gap = text[pos:m.start()].strip()
+        if gap:
+            raise InputError(f"cannot read {gap[:30]!r} (expected words like X1.5)", source, lineno)
+        words.append((m.group(1).upper(), float(m.group(2))))
+        pos = m.end()
+    rest = text[pos:].strip()
+    if rest:
+        raise InputError(f"cannot read {rest[:30]!r} (expected words like X1.5)", source, lineno)
+    if len(text) > 308 and any(abs(v) == _INF for _, v in words):
+        _refuse_infinite(words, source, lineno)
+    return words
+
+
+def _refuse_infinite(words, source: str, lineno: int) -> None:
+    """A number of 309 digits or more is infinite as a double: no machine position, feed or time."""
+    letter = next(a for a, v in words if abs(v) == _INF)
+    raise InputError(f"the {letter} word's number is beyond the range of a double (±1.8e308)", source, lineno)
+
+
+def _line_words(text: str, source: str, lineno: int) -> Words:
+    """A general line's words, with the refusals both readers share."""
+    if _O_WORD.match(text):
+        raise InputError("O-word subroutines and control flow are not read; expand the program first",
+                         source, lineno)
+    gs: list[float] = []
+    ms: list[float] = []
+    seen: dict[str, float] = {}
+    for letter, value in read_words(text, source, lineno):
+        if letter == "G":
+            gs.append(round(value, 1))
+        elif letter == "M":
+            if value in (98, 99):
+                raise InputError(f"subroutine calls and returns (M{value:g}) are not read; expand the "
+                                 "program first", source, lineno)
+            ms.append(value)
+        elif letter == "O":
+            raise InputError("O-word subroutines and control flow are not read; expand the program first",
+                             source, lineno)
+        elif letter in seen:
+            raise InputError(f"the word {letter} appears twice on one line", source, lineno)
+        else:
+            seen[letter] = value
+    if len(gs) > 1:
+        for group, names in _GROUPS:
+            if len({g for g in gs if g in group}) > 1:
+                raise InputError(f"contradictory modal words on one line ({names})", source, lineno)
+    return Words(lineno, gs, ms, seen)
+
+
+def _blocks(text):
+    """Blocks of whole lines ending in ``\\n`` (but perhaps the last), line ends made ``\\n``, from a
+    whole program or from an iterator of blocks (``TextStream.blocks``)."""
+    if isinstance(text, str):
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+        start = 0
+        while start < len(text):
+            cut = text.find("\n", start + _BLOCK)
+            end = len(text) if cut < 0 else cut + 1
+            yield text[start:end]
+            start = end
+        return
+    carry = ""
+    for block in text:
+        block = carry + block
+        cut = block.rfind("\n") + 1
+        carry = block[cut:]
+        if cut:
+            yield block[:cut]
+    if carry:
+        yield carry
+
+
+def _numbers(column: tuple) -> np.ndarray:
+    """Words as matched (``""`` where absent) as doubles, NaN where absent (numpy parses them in C, as
+    ``float`` does: correctly rounded)."""
+    a = np.array(column)
+    return np.where(a == "", "nan", a).astype(np.float64)
+
+
+def program_lines(text, source: str, max_line: int | None = None):
+    """The lines of a program in order: :class:`Words` for each line of code, :class:`Run` for each
+    stretch of lines of axis words alone (blank lines and comments skipped; see the module docstring).
+
+    ``text`` is the whole program or an iterator of blocks of whole lines; ``max_line`` refuses longer
+    lines (LinuxCNC's :data:`MAX_LINE`). Ends at the closing ``%``; a program opened by ``%`` that
+    ends without it is refused here, unless the reader stopped first (at its M2/M30)."""
+    base = 0                         # lines before this block
+    percent = False
+    for block in _blocks(text):
+        found = _PLAIN.findall(block)
+        if block.endswith("\n"):
+            found.pop()              # the empty "line" after the last newline
+        n = len(found)
+        if not n:
+            continue
+        *xyz, others = zip(*found)
+        general = [i for i, other in enumerate(others) if other]
+        values = np.column_stack([_numbers(c) for c in xyz])
+        axis = ~np.isnan(values).all(axis=1)       # blank lines are neither
+        start = 0
+        for i in general + [n]:
+            if i > start:
+                rows = start + np.flatnonzero(axis[start:i])
+                if len(rows):
+                    yield Run(base + rows + 1, values[rows])
+            start = i + 1
+            if i == n:
+                break
+            raw, lineno = others[i], base + i + 1
+            if max_line is not None and len(raw) > max_line:
+                raise InputError(f"line longer than {max_line} characters (LinuxCNC: command too long)",
+                                 source, lineno)
+            code = strip_comments(raw, source, lineno)
+            if not code:
+                continue
+            if code == "%":
+                if percent:
+                    return           # the closing "%": what follows is not run
+                percent = True
+                continue
+            yield _line_words(code, source, lineno)
+        base += n
+    if percent:
+        raise InputError("the program opens with '%' but has no closing '%' or M2/M30 (LinuxCNC: file ended "
+                         "with no percent sign)", source)
