@@ -10,9 +10,9 @@ words of one modal group on one line (G20/G21, G90/G91) are refused with the lin
 is the readers' business.
 
 Speed: a machine-written program is mostly lines of axis words alone (``X1.5 Y2 Z-1``, the motion
-modal). :func:`program_lines` finds those with one regular expression over a block of about 1 MB of
-lines and hands each stretch of them to the reader as one :class:`Run` of numbers (numpy parses them),
-so that a reader can move along a stretch at once; every other line is read one by one.
+modal). :func:`program_lines` finds those in a block of about 1 MB of lines at once, from the classes of
+its bytes (numpy), and hands each stretch of them to the reader as one :class:`Run` of numbers (parsed
+by numpy), so that a reader can move along a stretch at once; every other line is read one by one.
 """
 
 from __future__ import annotations
@@ -32,13 +32,32 @@ _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _COMMENT = re.compile(r"\([^)]*\)")
 _O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")
 _INF = float("inf")
-# A line of axis words alone, X Y Z in this order, each at most once, with an optional N number: spaces
-# and digits bounded so that such a line is never longer than MAX_LINE (longer lines, and numbers of
-# more digits, which may be beyond a double, go the general way). Any other line is captured whole.
-_SP = r"[ \t]{0,8}"
-_NUM = r"([-+]?(?:\d{1,25}(?:\.\d{0,25})?|\.\d{1,25}))"
-_PLAIN = re.compile(rf"^{_SP}(?:[Nn]{_SP}\d{{1,9}}{_SP})?(?:[Xx]{_SP}{_NUM}{_SP})?(?:[Yy]{_SP}{_NUM}{_SP})?"
-                    rf"(?:[Zz]{_SP}{_NUM})?{_SP}$|^(.*)$", re.M | re.A)
+# Lines of axis words alone are found by the classes of their bytes: a letter X Y Z (either case), a
+# space or tab, a sign, a digit, a dot; END is the line's end.
+_OTHER, _LETTER, _SPACE, _SIGN, _DIGIT, _DOT, _END = range(7)
+_CLASS = np.zeros(256, np.int8)
+_CLASS[list(b"XYZxyz")] = _LETTER
+_CLASS[list(b" \t")] = _SPACE
+_CLASS[list(b"+-")] = _SIGN
+_CLASS[list(b"0123456789")] = _DIGIT
+_CLASS[ord(".")] = _DOT
+_CLASS[ord("\n")] = _END
+_AXIS = np.zeros(256, np.int8)
+_AXIS[list(b"Yy")] = 1
+_AXIS[list(b"Zz")] = 2
+_BLANK = np.arange(256, dtype=np.uint8)            # letters, tabs and line ends made spaces for parsing
+_BLANK[list(b"XYZxyz\t\n")] = ord(" ")
+# Which byte may follow which in such a line: "  X1.5 y-2z+.25 ": a token is a letter, spaces, a sign, a
+# number, spaces (the number's digits and dot together are counted below, per token).
+_NEXT = np.zeros((7, 7), bool)
+_NEXT[_END, [_LETTER, _SPACE, _END]] = True
+_NEXT[_LETTER, [_SPACE, _SIGN, _DIGIT, _DOT]] = True
+_NEXT[_SPACE, [_SPACE, _LETTER, _SIGN, _DIGIT, _DOT, _END]] = True
+_NEXT[_SIGN, [_DIGIT, _DOT]] = True
+_NEXT[_DIGIT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
+_NEXT[_DOT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
+#: Longest line taken as axis words alone (shorter than MAX_LINE; its numbers far from a double's range).
+_PLAIN_LINE = 200
 _BLOCK = 1 << 20
 # Words of one modal group that may not share a line (rs274: "two G codes used from same modal group").
 _GROUPS = (((20, 21), "G20/G21 or G90/G91"), ((90, 91), "G20/G21 or G90/G91"))
@@ -181,11 +200,57 @@ def _blocks(text):
         yield carry
 
 
-def _numbers(column: tuple) -> np.ndarray:
-    """Words as matched (``""`` where absent) as doubles, NaN where absent (numpy parses them in C, as
-    ``float`` does: correctly rounded)."""
-    a = np.array(column)
-    return np.where(a == "", "nan", a).astype(np.float64)
+def _axis_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which of the ``n`` lines of ``block`` are axis words alone (X Y Z in this order, each at most
+    once, as :func:`read_words` reads them), which are blank (spaces and tabs), and the (n, 3) X Y Z
+    words (NaN where absent): found on
+    the block's bytes at once, the numbers parsed by numpy in C (correctly rounded, as ``float``)."""
+    b = np.frombuffer(block.encode("utf-8", "surrogatepass"), np.uint8)
+    cls = _CLASS[b]
+    line_of = np.cumsum(cls == _END) - (cls == _END)           # a line end belongs to its line
+    bad = np.zeros(n + 1, bool)
+    bad[line_of[cls == _OTHER]] = True
+    prev = np.concatenate([[_END], cls[:-1]])
+    wrong = ~_NEXT[prev, cls]
+    bad[line_of[wrong]] = True
+    if len(cls) and not _NEXT[cls[-1], _END]:                 # the last line, without its line end
+        bad[line_of[-1]] = True
+    ends = np.flatnonzero(cls == _END)
+    length = np.diff(np.concatenate([[-1], ends, [len(b)]]))[:n + 1] - 1
+    bad[: len(length)] |= length > _PLAIN_LINE
+    letter = cls == _LETTER
+    seen = np.cumsum(letter)                                   # letters up to each byte
+    first = np.concatenate([[0], seen[ends]])[line_of]         # letters before each byte's line
+    bad[line_of[(seen == first) & (cls >= _SIGN) & (cls <= _DOT)]] = True   # a number before any letter
+    # Each token (a letter and what follows it on its line): one sign at most, one dot at most, a digit,
+    # its digits and dot in one piece.
+    token = seen - 1
+    k = int(seen[-1]) if len(seen) else 0
+    inside = (token >= 0) & (seen > first)
+
+    def per_token(mask):
+        return np.bincount(token[mask & inside], minlength=k)
+    number = (cls == _DIGIT) | (cls == _DOT)
+    starts = number & ~np.concatenate([[False], number[:-1]])
+    spots = np.flatnonzero(letter)
+    ok = (per_token(cls == _SIGN) <= 1) & (per_token(cls == _DOT) <= 1) & (per_token(cls == _DIGIT) >= 1) \
+        & (per_token(starts) == 1)
+    lines_of_letters = line_of[spots]
+    axis = _AXIS[b[spots]]
+    bad[lines_of_letters[~ok]] = True
+    same = lines_of_letters[1:] == lines_of_letters[:-1]
+    bad[lines_of_letters[1:][same & (axis[1:] <= axis[:-1])]] = True        # X Y Z in order, once each
+    bad = bad[:n]
+    xyz = np.full((n, 3), np.nan)
+    good = ~bad[lines_of_letters] if n else np.zeros(0, bool)
+    if good.any():
+        text = _BLANK[b[~bad[np.minimum(line_of, n - 1)] & (line_of < n)]].tobytes()
+        values = np.fromstring(text, sep=" ")
+        if len(values) != int(good.sum()):                      # cannot happen: read line by line
+            return np.zeros(n, bool), np.zeros(n, bool), xyz
+        xyz[lines_of_letters[good], axis[good]] = values
+    some = ~np.isnan(xyz).all(axis=1)
+    return ~bad & some, ~bad & ~some, xyz
 
 
 def program_lines(text, source: str, max_line: int | None = None):
@@ -198,26 +263,22 @@ def program_lines(text, source: str, max_line: int | None = None):
     base = 0                         # lines before this block
     percent = False
     for block in _blocks(text):
-        found = _PLAIN.findall(block)
+        lines = block.split("\n")
         if block.endswith("\n"):
-            found.pop()              # the empty "line" after the last newline
-        n = len(found)
-        if not n:
-            continue
-        *xyz, others = zip(*found)
-        general = [i for i, other in enumerate(others) if other]
-        values = np.column_stack([_numbers(c) for c in xyz])
-        axis = ~np.isnan(values).all(axis=1)       # blank lines are neither
+            lines.pop()              # the empty "line" after the last newline
+        n = len(lines)
+        plain, blank, values = _axis_lines(block, n)
+        general = np.flatnonzero(~(plain | blank)).tolist()
         start = 0
         for i in general + [n]:
             if i > start:
-                rows = start + np.flatnonzero(axis[start:i])
+                rows = start + np.flatnonzero(plain[start:i])
                 if len(rows):
                     yield Run(base + rows + 1, values[rows])
             start = i + 1
             if i == n:
                 break
-            raw, lineno = others[i], base + i + 1
+            raw, lineno = lines[i], base + i + 1
             if max_line is not None and len(raw) > max_line:
                 raise InputError(f"line longer than {max_line} characters (LinuxCNC: command too long)",
                                  source, lineno)

@@ -136,10 +136,10 @@ class _Program:
             self.rows = []
 
     def stretch(self, run: Run) -> None:
-        """Lines of axis words alone: a stretch of G0 or G1 (G94) moves in G90 at once, else line by line
-        (its words are below 1e26: no magnitude to refuse)."""
+        """Lines of axis words alone: a stretch of G0 or G1 (G94) moves in G90 at once, else line by line."""
         motion = self.motion
-        if motion not in (RAPID, LINE) or not self.absolute or self.inverse or (motion == LINE and self.feed is None):
+        if motion not in (RAPID, LINE) or not self.absolute or self.inverse or (motion == LINE and self.feed is None) \
+                or (np.abs(run.xyz) > MAX_WORD).any():
             for words in run.words():
                 self.line(words)
             return
