@@ -130,10 +130,13 @@ TOKENS = ["X", "Y", "Z", "x", "y", "z", " ", "\t", "  ", "-", "+", ".", "1", "25
 def random_lines(rng, count: int) -> list[str]:
     lines = []
     for _ in range(count):
-        if rng.random() < 0.6:             # mostly well-formed axis lines, X Y Z in order, some left out
+        if rng.random() < 0.6:             # mostly well-formed moves, N G X Y Z F in order, some left out
+            letters = rng.choice(list("NGXYZFngxyzf"), rng.integers(1, 5), replace=False)
+            if rng.random() < 0.85:
+                letters = sorted(letters, key=lambda c: "NGXYZF".index(c.upper()))
             parts = [f"{a}{rng.choice(['', ' ', chr(9)])}{rng.choice(['', '-', '+'])}"
-                     f"{rng.choice(['1', '2.5', '.75', '3.', '12345.6789', '0', '1' * 22])}"
-                     for a in rng.choice(["X", "Y", "Z", "x", "y", "z"], rng.integers(1, 4), replace=False)]
+                     f"{rng.choice(['1', '2.5', '.75', '3.', '12345.6789', '0', '01', '1' * 22])}"
+                     for a in letters]
             lines.append(rng.choice(["", " "]) + rng.choice(["", " ", "  "]).join(parts))
         else:
             lines.append("".join(rng.choice(TOKENS, rng.integers(0, 7))))
@@ -141,49 +144,55 @@ def random_lines(rng, count: int) -> list[str]:
 
 
 def reference(line: str):
-    """A line's X Y Z words if it is axis words alone by the line-by-line reader (X Y Z in order,
-    ASCII, at most 200 characters), 'blank' for spaces alone, else None."""
+    """A line's N G X Y Z F words if it is moves alone by the line-by-line reader (those words in this
+    order, G0 or G1, an axis word, ASCII, at most 200 characters), 'blank' for spaces alone, else None."""
     if not line.strip(" \t"):
         return "blank"
-    if len(line) > 200 or re.search(r"[^XYZxyz0-9+\-. \t]", line):
+    if len(line) > 200 or re.search(r"[^NGXYZFngxyzf0-9+\-. \t]", line):
         return None
     try:
         words = read_words(strip_comments(line, "r", 1), "r", 1)
     except InputError:
         return None
-    order = ["XYZ".index(a) for a, _ in words]
-    if not words or order != sorted(set(order)):
+    order = ["NGXYZF".index(a) for a, _ in words]
+    if order != sorted(set(order)) or not set(order) & {2, 3, 4}:
         return None
-    row = [np.nan] * 3
+    row = [np.nan] * 6
     for a, v in words:
-        row["XYZ".index(a)] = v
+        row["NGXYZF".index(a)] = v
+    if row[1] == row[1] and row[1] not in (0, 1):        # G0.04 is G0 too, but read line by line
+        return None
     return row
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_axis_lines_found_at_once_as_line_by_line(seed):
+def test_move_lines_found_at_once_as_line_by_line(seed):
     rng = np.random.default_rng(seed)
-    lines = random_lines(rng, 3000) + ["X" + "1" * 195, "X" + "1" * 199, "X1" + " " * 199]
+    lines = random_lines(rng, 3000) + ["X" + "1" * 195, "X" + "1" * 199, "X1" + " " * 199, "G0.04 X1",
+                                       "G1.0 X1", "G-0 Y1", "N1.5 X1", "G1 F1", "N5 F5"]
     block = "\n".join(lines) + "\n"
-    plain, blank, xyz = gcodewords._axis_lines(block, len(lines))
+    plain, blank, words = gcodewords._move_lines(block, len(lines))
     expected = [reference(ln) for ln in lines]
-    assert plain.sum() > 800 and (~plain & ~blank).sum() > 500          # both kinds well represented
+    assert plain.sum() > 600 and (~plain & ~blank).sum() > 500          # both kinds well represented
+    assert [isinstance(w, list) for w in expected[-6:]] == [False, True, True, True, False, False]
     for k, (ln, want) in enumerate(zip(lines, expected)):
         assert blank[k] == (want == "blank"), repr(ln)
         assert plain[k] == isinstance(want, list), repr(ln)
-        if plain[k]:
-            np.testing.assert_array_equal(xyz[k], want, err_msg=repr(ln))      # as float(): bit for bit
+        if plain[k]:                                # as float(), bit for bit (N is not kept)
+            np.testing.assert_array_equal(words[k, 1:], want[1:], err_msg=repr(ln))
 
 
 def line_by_line(monkeypatch):
     """Make the tokenizer read every line one by one (no stretch at once)."""
     def none(block, n):
-        return np.zeros(n, bool), np.zeros(n, bool), np.full((n, 3), np.nan)
-    monkeypatch.setattr(gcodewords, "_axis_lines", none)
+        return np.zeros(n, bool), np.zeros(n, bool), np.full((n, 6), np.nan)
+    monkeypatch.setattr(gcodewords, "_move_lines", none)
 
 
-ONE_CUT = ["G1 F300", "G91", "G90", "G1 Z-1 F50", "G4 P0.5", "", "  ", "(comment)", "G1", "G94", "G1 F120"]
-MODES = ONE_CUT + ["G0 Z5", "G0", "G20", "G21"]
+ONE_CUT = ["G1 F300", "G91", "G90", "G1 Z-1 F50", "G4 P0.5", "", "  ", "(comment)", "G1", "G94", "G1 F120",
+           "G01 X1 F200", "N7 G1 X2 Y3"]
+CUTS = ONE_CUT + ["G0 Z5", "G0", "N9 G0 X5 Y5"]
+MODES = CUTS + ["G20", "G21", "G00 Z1 F0", "X1 F-5", "G1 X3 F0"]
 
 
 def random_program(rng, moves: int, changes: list[str]) -> str:
@@ -208,9 +217,11 @@ def outcome(reader, text):
 @pytest.mark.parametrize("seed", range(8))
 def test_both_readers_read_a_program_at_once_as_line_by_line(seed, monkeypatch):
     rng = np.random.default_rng(100 + seed)
-    text = random_program(rng, 4000, ONE_CUT if seed < 4 else MODES)
+    text = random_program(rng, 4000, [ONE_CUT, CUTS, MODES][seed // 3])
     fast = [outcome(read_gcode, text), outcome(read_program, text)]
-    assert not isinstance(fast[1], str) and (seed >= 4 or not isinstance(fast[0], str)), fast
+    if seed < 6:                          # read to the end: one cut, or several (smooth refuses those)
+        assert not isinstance(fast[1], str), fast[1]
+        assert not isinstance(fast[0], str) if seed < 3 else "separate cutting runs" in fast[0], fast[0]
     line_by_line(monkeypatch)
     slow = [outcome(read_gcode, text), outcome(read_program, text)]
     for a, b in zip(fast, slow):
@@ -236,4 +247,4 @@ def test_a_stretch_from_a_stream_of_blocks_keeps_the_line_numbers():
     whole = list(program_lines(text, "s.nc"))
     cut = [text[:30001], text[30001:60000], text[60000:]]
     assert lines(whole) == lines(program_lines(iter(cut), "s.nc")) == list(range(1, 5002 + 1))
-    assert [type(i).__name__ for i in whole] == ["Words", "Words", "Run", "Words"]
+    assert [type(i).__name__ for i in whole] == ["Words", "Run", "Words"]     # G1 X0 Y0 F100 too

@@ -150,21 +150,28 @@ class _Reader:
         self.current: _Cut | None = None
 
     def stretch(self, run: Run) -> None:
-        """Lines of axis words alone: a stretch of G0 or G1 moves in G90 at once, else line by line."""
-        feeding = self.feed is not None and self.feed > 0 and not self.inverse_time
-        if self.motion not in (0, 1) or not self.absolute or (self.motion == 1 and not feeding):
+        """Lines of moves alone: G0/G1 moves in G90 with a feed in force at once, else line by line."""
+        motion = Run.modal(run.g, self.motion)
+        feed = Run.modal(run.f, self.feed)
+        cut = motion == 1
+        if not self.absolute or self.inverse_time or not ((motion == 0) | cut).all() or (cut & ~(feed > 0)).any():
             for words in run.words():
                 self.line(words)
             return
         targets = run.positions(self.pos)
         self.saw_z |= bool((run.xyz[:, 2] == run.xyz[:, 2]).any())
-        if self.motion == 0:
-            self.current = None
-        else:
-            if self.current is None:
-                self.current = _Cut(self.pos.copy(), int(run.lines[0]))
+        # Each stretch of consecutive G1 lines extends the cut in progress or starts one where the
+        # machine is (after a G0: its end), as line by line.
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], cut.view(np.int8), [0]])))
+        for s, e in zip(edges[::2].tolist(), edges[1::2].tolist()):
+            if s > 0 or self.current is None:
+                self.current = _Cut((targets[s - 1] if s > 0 else self.pos).copy(), int(run.lines[s]))
                 self.runs.append(self.current)
-            self.current.extend(targets, run.lines)
+            self.current.extend(targets[s:e], run.lines[s:e])
+        if not cut[-1]:
+            self.current = None
+        self.motion = int(motion[-1])
+        self.feed = None if np.isnan(feed[-1]) else float(feed[-1])
         self.pos = targets[-1].copy()
 
     def line(self, w: Words) -> bool:

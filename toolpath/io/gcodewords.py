@@ -9,10 +9,11 @@ and control flow), stray text, a word twice on one line (but G and M), numbers b
 words of one modal group on one line (G20/G21, G90/G91) are refused with the line. What a word *does*
 is the readers' business.
 
-Speed: a machine-written program is mostly lines of axis words alone (``X1.5 Y2 Z-1``, the motion
-modal). :func:`program_lines` finds those in a block of about 1 MB of lines at once, from the classes of
-its bytes (numpy), and hands each stretch of them to the reader as one :class:`Run` of numbers (parsed
-by numpy), so that a reader can move along a stretch at once; every other line is read one by one.
+Speed: a machine-written program is mostly lines of moves alone (``X1.5 Y2 Z-1``, the motion modal, or
+``N120 G1 X1.5 Y2 F600``). :func:`program_lines` finds those in a block of about 1 MB of lines at once,
+from the classes of its bytes (numpy), and hands each stretch of them to the reader as one :class:`Run`
+of numbers (parsed by numpy), so that a reader can move along a stretch at once; every other line is
+read one by one.
 """
 
 from __future__ import annotations
@@ -32,21 +33,22 @@ _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _COMMENT = re.compile(r"\([^)]*\)")
 _O_WORD = re.compile(r"(?:[Nn]\s*\d+\s*)?[Oo]")
 _INF = float("inf")
-# Lines of axis words alone are found by the classes of their bytes: a letter X Y Z (either case), a
+# Lines of moves alone are found by the classes of their bytes: a letter N G X Y Z F (either case), a
 # space or tab, a sign, a digit, a dot; END is the line's end.
 _OTHER, _LETTER, _SPACE, _SIGN, _DIGIT, _DOT, _END = range(7)
 _CLASS = np.zeros(256, np.int8)
-_CLASS[list(b"XYZxyz")] = _LETTER
+_CLASS[list(b"NGXYZFngxyzf")] = _LETTER
 _CLASS[list(b" \t")] = _SPACE
 _CLASS[list(b"+-")] = _SIGN
 _CLASS[list(b"0123456789")] = _DIGIT
 _CLASS[ord(".")] = _DOT
 _CLASS[ord("\n")] = _END
+_LETTERS = "NGXYZF"                                 # the words of such a line, in this order
 _AXIS = np.zeros(256, np.int8)
-_AXIS[list(b"Yy")] = 1
-_AXIS[list(b"Zz")] = 2
+for _k, _c in enumerate(_LETTERS):
+    _AXIS[[ord(_c), ord(_c.lower())]] = _k
 _BLANK = np.arange(256, dtype=np.uint8)            # letters, tabs and line ends made spaces for parsing
-_BLANK[list(b"XYZxyz\t\n")] = ord(" ")
+_BLANK[list(b"NGXYZFngxyzf\t\n")] = ord(" ")
 # Which byte may follow which in such a line: "  X1.5 y-2z+.25 ": a token is a letter, spaces, a sign, a
 # number, spaces (the number's digits and dot together are counted below, per token).
 _NEXT = np.zeros((7, 7), bool)
@@ -56,14 +58,14 @@ _NEXT[_SPACE, [_SPACE, _LETTER, _SIGN, _DIGIT, _DOT, _END]] = True
 _NEXT[_SIGN, [_DIGIT, _DOT]] = True
 _NEXT[_DIGIT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
 _NEXT[_DOT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
-#: Longest line taken as axis words alone (shorter than MAX_LINE; its numbers far from a double's range).
+#: Longest line taken as moves alone (shorter than MAX_LINE; its numbers far from a double's range).
 _PLAIN_LINE = 200
 _BLOCK = 1 << 20
 # Words of one modal group that may not share a line (rs274: "two G codes used from same modal group").
 _GROUPS = (((20, 21), "G20/G21 or G90/G91"), ((90, 91), "G20/G21 or G90/G91"))
 
 
-@dataclass
+@dataclass(slots=True)
 class Words:
     """One general line: its G numbers (rounded to 0.1, in order), M numbers, other words by letter."""
 
@@ -75,11 +77,21 @@ class Words:
 
 @dataclass
 class Run:
-    """Consecutive lines of axis words alone: ``lines`` (n,) their numbers, ``xyz`` (n, 3) the X Y Z
-    words (NaN where a line has none)."""
+    """Consecutive lines of moves alone: ``lines`` (n,) their numbers, ``xyz`` (n, 3) their X Y Z words,
+    ``g`` (n,) their G0/G1 (0 or 1), ``f`` (n,) their F: NaN where a line has none (N is dropped)."""
 
     lines: np.ndarray
     xyz: np.ndarray
+    g: np.ndarray
+    f: np.ndarray
+
+    @staticmethod
+    def modal(values: np.ndarray, before) -> np.ndarray:
+        """The value in force at each line: its own, else the last one before (``before``: the one in
+        force at the start, None for none: NaN)."""
+        last = np.where(values == values, np.arange(len(values)), -1)
+        np.maximum.accumulate(last, out=last)
+        return np.where(last >= 0, values[np.maximum(last, 0)], np.nan if before is None else before)
 
     def positions(self, pos, scale: float = 1.0) -> np.ndarray:
         """(n, 3) the absolute position after each line (G90), from ``pos`` before the first: each word
@@ -92,8 +104,11 @@ class Run:
 
     def words(self):
         """The same lines as :class:`Words`, for a reader that follows them one by one."""
-        for ln, row in zip(self.lines.tolist(), self.xyz.tolist()):
-            yield Words(ln, [], [], {a: v for a, v in zip("XYZ", row) if v == v})
+        for ln, row, g, f in zip(self.lines.tolist(), self.xyz.tolist(), self.g.tolist(), self.f.tolist()):
+            seen = {a: v for a, v in zip("XYZ", row) if v == v}
+            if f == f:
+                seen["F"] = f
+            yield Words(ln, [g] if g == g else [], [], seen)
 
 
 def strip_comments(raw: str, source: str, lineno: int) -> str:
@@ -200,11 +215,11 @@ def _blocks(text):
         yield carry
 
 
-def _axis_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Which of the ``n`` lines of ``block`` are axis words alone (X Y Z in this order, each at most
-    once, as :func:`read_words` reads them), which are blank (spaces and tabs), and the (n, 3) X Y Z
-    words (NaN where absent): found on
-    the block's bytes at once, the numbers parsed by numpy in C (correctly rounded, as ``float``)."""
+def _move_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Which of the ``n`` lines of ``block`` are moves alone (N, G0 or G1, X, Y, Z, F words in this
+    order, each at most once, an axis word among them, as :func:`read_words` reads them), which are
+    blank (spaces and tabs), and their (n, 6) N G X Y Z F words (NaN where absent): found on the block's
+    bytes at once, the numbers parsed by numpy in C (correctly rounded, as ``float``)."""
     b = np.frombuffer(block.encode("utf-8", "surrogatepass"), np.uint8)
     cls = _CLASS[b]
     line_of = np.cumsum(cls == _END) - (cls == _END)           # a line end belongs to its line
@@ -239,9 +254,9 @@ def _axis_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     axis = _AXIS[b[spots]]
     bad[lines_of_letters[~ok]] = True
     same = lines_of_letters[1:] == lines_of_letters[:-1]
-    bad[lines_of_letters[1:][same & (axis[1:] <= axis[:-1])]] = True        # X Y Z in order, once each
+    bad[lines_of_letters[1:][same & (axis[1:] <= axis[:-1])]] = True        # in order, once each
     bad = bad[:n]
-    xyz = np.full((n, 3), np.nan)
+    xyz = np.full((n, len(_LETTERS)), np.nan)
     good = ~bad[lines_of_letters] if n else np.zeros(0, bool)
     if good.any():
         text = _BLANK[b[~bad[np.minimum(line_of, n - 1)] & (line_of < n)]].tobytes()
@@ -249,13 +264,15 @@ def _axis_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         if len(values) != int(good.sum()):                      # cannot happen: read line by line
             return np.zeros(n, bool), np.zeros(n, bool), xyz
         xyz[lines_of_letters[good], axis[good]] = values
-    some = ~np.isnan(xyz).all(axis=1)
-    return ~bad & some, ~bad & ~some, xyz
+    g = xyz[:, 1]
+    other_g = (g == g) & (g != 0) & (g != 1)                   # G2, G4, ...: read line by line
+    moves = ~np.isnan(xyz[:, 2:5]).all(axis=1)
+    return ~bad & ~other_g & moves, ~bad & np.isnan(xyz).all(axis=1), xyz
 
 
 def program_lines(text, source: str, max_line: int | None = None):
     """The lines of a program in order: :class:`Words` for each line of code, :class:`Run` for each
-    stretch of lines of axis words alone (blank lines and comments skipped; see the module docstring).
+    stretch of lines of moves alone (blank lines and comments skipped; see the module docstring).
 
     ``text`` is the whole program or an iterator of blocks of whole lines; ``max_line`` refuses longer
     lines (LinuxCNC's :data:`MAX_LINE`). Ends at the closing ``%``; a program opened by ``%`` that
@@ -267,14 +284,14 @@ def program_lines(text, source: str, max_line: int | None = None):
         if block.endswith("\n"):
             lines.pop()              # the empty "line" after the last newline
         n = len(lines)
-        plain, blank, values = _axis_lines(block, n)
+        plain, blank, values = _move_lines(block, n)
         general = np.flatnonzero(~(plain | blank)).tolist()
         start = 0
         for i in general + [n]:
             if i > start:
                 rows = start + np.flatnonzero(plain[start:i])
                 if len(rows):
-                    yield Run(base + rows + 1, values[rows])
+                    yield Run(base + rows + 1, values[rows, 2:5], values[rows, 1], values[rows, 5])
             start = i + 1
             if i == n:
                 break

@@ -136,10 +136,12 @@ class _Program:
             self.rows = []
 
     def stretch(self, run: Run) -> None:
-        """Lines of axis words alone: a stretch of G0 or G1 (G94) moves in G90 at once, else line by line."""
-        motion = self.motion
-        if motion not in (RAPID, LINE) or not self.absolute or self.inverse or (motion == LINE and self.feed is None) \
-                or (np.abs(run.xyz) > MAX_WORD).any():
+        """Lines of moves alone: G0/G1 (G94) moves in G90 at once, else line by line."""
+        motion = Run.modal(run.g, self.motion)
+        feed = Run.modal(run.f, self.feed)
+        line = motion == LINE
+        if not self.absolute or self.inverse or not ((motion == RAPID) | line).all() \
+                or (line & np.isnan(feed)).any() or (run.f <= 0).any() or (np.abs(run.xyz) > MAX_WORD).any():
             for words in run.words():
                 self.line(words)
             return
@@ -148,12 +150,13 @@ class _Program:
         moved = (ends != starts).any(axis=1)
         self.flush()
         k = int(moved.sum())
-        f = 0.0 if motion == RAPID else self.feed * self.scale
-        self.chunks.append(dict(kind=np.full(k, motion, np.int8), start=starts[moved], end=ends[moved],
+        self.chunks.append(dict(kind=motion[moved].astype(np.int8), start=starts[moved], end=ends[moved],
                                 centre=starts[moved], plane=np.full(k, self.plane, np.int16),
-                                turns=np.zeros(k, np.int64), feed=np.full(k, f), inverse=np.zeros(k, bool),
-                                dwell=np.zeros(k), blend=np.full(k, self.blend), line=run.lines[moved],
-                                control=np.zeros((k, 4))))
+                                turns=np.zeros(k, np.int64), feed=np.where(line, feed * self.scale, 0.0)[moved],
+                                inverse=np.zeros(k, bool), dwell=np.zeros(k), blend=np.full(k, self.blend),
+                                line=run.lines[moved], control=np.zeros((k, 4))))
+        self.motion = int(motion[-1])
+        self.feed = None if np.isnan(feed[-1]) else float(feed[-1])
         self.mirror = None
         self.pos = ends[-1].tolist()
 
