@@ -127,7 +127,12 @@ TOKENS = ["X", "Y", "Z", "x", "y", "z", " ", "\t", "  ", "-", "+", ".", "1", "25
           "(c)", ";", "E", "\f", "\u0663"]
 
 
-def random_lines(rng, count: int) -> list[str]:
+NUMBERS = ["1", "2.5", ".75", "3.", "12345.6789", "0", "01", "1" * 22, "123456789012345", "9007199254740993",
+           "1234567890.12345", "0.000000000000001", ".000000000000009", "0.1", "0.3", "99999999999999.9",
+           "449771.4073", "-0", "000000000000000000001.5"]
+
+
+def random_lines(rng, count: int, numbers=NUMBERS) -> list[str]:
     lines = []
     for _ in range(count):
         if rng.random() < 0.6:             # mostly well-formed moves, N G X Y Z F in order, some left out
@@ -135,7 +140,7 @@ def random_lines(rng, count: int) -> list[str]:
             if rng.random() < 0.85:
                 letters = sorted(letters, key=lambda c: "NGXYZF".index(c.upper()))
             parts = [f"{a}{rng.choice(['', ' ', chr(9)])}{rng.choice(['', '-', '+'])}"
-                     f"{rng.choice(['1', '2.5', '.75', '3.', '12345.6789', '0', '01', '1' * 22])}"
+                     f"{rng.choice(numbers)}"
                      for a in letters]
             lines.append(rng.choice(["", " "]) + rng.choice(["", " ", "  "]).join(parts))
         else:
@@ -165,10 +170,14 @@ def reference(line: str):
     return row
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_move_lines_found_at_once_as_line_by_line(seed):
+@pytest.mark.parametrize("long", [False, True], ids=["digits<=15", "more-digits"])
+@pytest.mark.parametrize("seed", range(4))
+def test_move_lines_found_at_once_as_line_by_line(seed, long):
+    """Numbers of at most 15 digits are made from their digits, longer ones parsed by numpy: both
+    against float()."""
     rng = np.random.default_rng(seed)
-    lines = random_lines(rng, 3000) + ["X" + "1" * 195, "X" + "1" * 199, "X1" + " " * 199, "G0.04 X1",
+    numbers = NUMBERS if long else [v for v in NUMBERS if sum(c.isdigit() for c in v) <= 15]
+    lines = random_lines(rng, 3000, numbers) + ["X" + "1" * 195, "X" + "1" * 199, "X1" + " " * 199, "G0.04 X1",
                                        "G1.0 X1", "G-0 Y1", "N1.5 X1", "G1 F1", "N5 F5"]
     block = "\n".join(lines) + "\n"
     plain, blank, words = gcodewords._move_lines(block, len(lines))
@@ -180,6 +189,26 @@ def test_move_lines_found_at_once_as_line_by_line(seed):
         assert plain[k] == isinstance(want, list), repr(ln)
         if plain[k]:                                # as float(), bit for bit (N is not kept)
             np.testing.assert_array_equal(words[k, 1:], want[1:], err_msg=repr(ln))
+
+
+def test_numbers_of_up_to_15_digits_are_read_as_float_reads_them(monkeypatch):
+    made = []
+    monkeypatch.setattr(gcodewords, "_decimal_values",
+                        lambda *a, f=gcodewords._decimal_values: made.append(1) or f(*a))
+    rng = np.random.default_rng(7)
+    texts = []
+    for _ in range(20000):
+        digits = "".join(rng.choice(list("0123456789"), rng.integers(1, 16)))
+        cut = int(rng.integers(0, len(digits) + 1))
+        texts.append(rng.choice(["", "-", "+"]) + (digits[:cut] + "." + digits[cut:] if rng.random() < 0.8
+                                                   else digits))
+    texts += ["999999999999999", "0.99999999999999", "-.00000000000001", "4.35", "0.1", "-0.0", "9007199254740"]
+    lines = [f"X{t}" for t in texts]
+    plain, _, words = gcodewords._move_lines("\n".join(lines) + "\n", len(lines))
+    assert plain.all() and made                   # made from the digits, not parsed by numpy
+    want = np.array([float(t) for t in texts])
+    np.testing.assert_array_equal(words[:, 2], want)
+    assert (np.signbit(words[:, 2]) == np.signbit(want)).all()
 
 
 def line_by_line(monkeypatch):

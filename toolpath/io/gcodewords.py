@@ -58,6 +58,7 @@ _NEXT[_SPACE, [_SPACE, _LETTER, _SIGN, _DIGIT, _DOT, _END]] = True
 _NEXT[_SIGN, [_DIGIT, _DOT]] = True
 _NEXT[_DIGIT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
 _NEXT[_DOT, [_DIGIT, _DOT, _SPACE, _LETTER, _END]] = True
+_POW10 = 10.0 ** np.arange(23)                      # exact doubles
 #: Longest line taken as moves alone (shorter than MAX_LINE; its numbers far from a double's range).
 _PLAIN_LINE = 200
 _BLOCK = 1 << 20
@@ -219,55 +220,78 @@ def _move_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     """Which of the ``n`` lines of ``block`` are moves alone (N, G0 or G1, X, Y, Z, F words in this
     order, each at most once, an axis word among them, as :func:`read_words` reads them), which are
     blank (spaces and tabs), and their (n, 6) N G X Y Z F words (NaN where absent): found on the block's
-    bytes at once, the numbers parsed by numpy in C (correctly rounded, as ``float``)."""
+    bytes at once (numpy), the numbers exactly as ``float`` reads them."""
     b = np.frombuffer(block.encode("utf-8", "surrogatepass"), np.uint8)
-    cls = _CLASS[b]
-    line_of = np.cumsum(cls == _END) - (cls == _END)           # a line end belongs to its line
+    cls = np.take(_CLASS, b)
+    end = cls == _END
+    line_of = np.cumsum(end, dtype=np.int32) - end              # a line end belongs to its line
     bad = np.zeros(n + 1, bool)
-    bad[line_of[cls == _OTHER]] = True
-    prev = np.concatenate([[_END], cls[:-1]])
-    wrong = ~_NEXT[prev, cls]
+    prev = np.empty_like(cls)
+    prev[0:1], prev[1:] = _END, cls[:-1]
+    wrong = ~np.take(_NEXT.ravel(), prev * np.int8(7) + cls)     # also every byte of another class
     bad[line_of[wrong]] = True
     if len(cls) and not _NEXT[cls[-1], _END]:                 # the last line, without its line end
         bad[line_of[-1]] = True
-    ends = np.flatnonzero(cls == _END)
+    ends = np.flatnonzero(end)
     length = np.diff(np.concatenate([[-1], ends, [len(b)]]))[:n + 1] - 1
     bad[: len(length)] |= length > _PLAIN_LINE
     letter = cls == _LETTER
-    seen = np.cumsum(letter)                                   # letters up to each byte
-    first = np.concatenate([[0], seen[ends]])[line_of]         # letters before each byte's line
-    bad[line_of[(seen == first) & (cls >= _SIGN) & (cls <= _DOT)]] = True   # a number before any letter
+    seen = np.cumsum(letter, dtype=np.int32)                   # letters up to each byte
+    first = np.concatenate([[0], seen[ends]]).astype(np.int32)[line_of]    # letters before its line
+    inside = seen > first                                      # after a letter of its line
+    bad[line_of[~inside & (cls >= _SIGN) & (cls <= _DOT)]] = True   # a number before any letter
     # Each token (a letter and what follows it on its line): one sign at most, one dot at most, a digit,
     # its digits and dot in one piece.
     token = seen - 1
     k = int(seen[-1]) if len(seen) else 0
-    inside = (token >= 0) & (seen > first)
-
-    def per_token(mask):
-        return np.bincount(token[mask & inside], minlength=k)
     number = (cls == _DIGIT) | (cls == _DOT)
-    starts = number & ~np.concatenate([[False], number[:-1]])
+    starts = number.copy()
+    starts[1:] &= ~number[:-1]
+    digit = (cls == _DIGIT) & inside
+    dot = (cls == _DOT) & inside
+    sign = (cls == _SIGN) & inside
+    count = lambda mask: np.bincount(token[mask], minlength=k)  # noqa: E731
+    digits = count(digit)
+    ok = (count(sign) <= 1) & (count(dot) <= 1) & (digits >= 1) & (count(starts & inside) == 1)
     spots = np.flatnonzero(letter)
-    ok = (per_token(cls == _SIGN) <= 1) & (per_token(cls == _DOT) <= 1) & (per_token(cls == _DIGIT) >= 1) \
-        & (per_token(starts) == 1)
     lines_of_letters = line_of[spots]
-    axis = _AXIS[b[spots]]
+    axis = np.take(_AXIS, b[spots])
     bad[lines_of_letters[~ok]] = True
     same = lines_of_letters[1:] == lines_of_letters[:-1]
     bad[lines_of_letters[1:][same & (axis[1:] <= axis[:-1])]] = True        # in order, once each
     bad = bad[:n]
-    xyz = np.full((n, len(_LETTERS)), np.nan)
+    words = np.full((n, len(_LETTERS)), np.nan)
     good = ~bad[lines_of_letters] if n else np.zeros(0, bool)
     if good.any():
-        text = _BLANK[b[~bad[np.minimum(line_of, n - 1)] & (line_of < n)]].tobytes()
-        values = np.fromstring(text, sep=" ")
-        if len(values) != int(good.sum()):                      # cannot happen: read line by line
-            return np.zeros(n, bool), np.zeros(n, bool), xyz
-        xyz[lines_of_letters[good], axis[good]] = values
-    g = xyz[:, 1]
+        if (digits[good] <= 15).all():
+            values = _decimal_values(b, token, digit, dot, sign, digits, k)[good]
+        else:                                                  # numbers of more digits: numpy's strtod
+            values = np.fromstring(np.take(_BLANK, b[~bad[np.minimum(line_of, n - 1)]]).tobytes(), sep=" ")
+            if len(values) != int(good.sum()):                 # cannot happen: all read line by line
+                return np.zeros(n, bool), np.zeros(n, bool), words
+        words[lines_of_letters[good], axis[good]] = values
+    g = words[:, 1]
     other_g = (g == g) & (g != 0) & (g != 1)                   # G2, G4, ...: read line by line
-    moves = ~np.isnan(xyz[:, 2:5]).all(axis=1)
-    return ~bad & ~other_g & moves, ~bad & np.isnan(xyz).all(axis=1), xyz
+    moves = ~np.isnan(words[:, 2:5]).all(axis=1)
+    return ~bad & ~other_g & moves, ~bad & np.isnan(words).all(axis=1), words
+
+
+def _decimal_values(b, token, digit, dot, sign, digits, k: int) -> np.ndarray:
+    """The value of each token's number of at most 15 digits, correctly rounded: its digits make an
+    integer below 10^15 exactly (a double holds integers to 2^53), divided by a power of ten up to 10^15
+    (exact too), one rounding (Clinger's fast path), as ``float`` reads the text."""
+    tok = token[digit]
+    before = np.cumsum(digits) - digits                        # digits of the tokens before
+    rank = np.arange(len(tok)) - before[tok]                   # 0 for a number's first digit
+    power = digits[tok] - 1 - rank
+    mantissa = np.bincount(tok, weights=(b[digit] - 48) * _POW10[np.minimum(power, 22)], minlength=k)
+    whole = np.full(k, -1)                                     # digits before the dot (-1: no dot)
+    whole[token[dot]] = np.cumsum(digit)[dot] - before[token[dot]]
+    fraction = np.where(whole >= 0, digits - whole, 0)
+    value = mantissa / _POW10[np.clip(fraction, 0, 22)]
+    negative = np.zeros(k, bool)
+    negative[token[sign & (b == ord("-"))]] = True
+    return np.where(negative, -value, value)
 
 
 def program_lines(text, source: str, max_line: int | None = None):
