@@ -4,7 +4,8 @@ What is read: the end points of feed moves (G1, and G2/G3 arcs linearized in the
 only), in the order the program runs them, with the line each came from. Modal motion (a line of axis
 words alone), G90/G91 (absolute/incremental), G90.1/G91.1 (arc centres), G20/G21 (units: coordinates are
 *kept* in the program's units and ``Waypoints.units`` says which), N numbers, ``( )`` and ``;`` comments,
-``%`` delimiters and block delete ``/`` are understood. The machine starts at X0 Y0 Z0.
+``%`` delimiters and block delete ``/`` are understood (the words and the rules ``time`` shares come from
+:mod:`toolpath.io.gcodewords`). The machine starts at X0 Y0 Z0.
 
 Arcs are held to LinuxCNC's rules, so that what is read is what LinuxCNC would run: a centre-format arc
 needs I or J (both in G90.1), a centre apart from its start and end, and its start and end radius must

@@ -5,7 +5,9 @@ plane G17/G18/G19, helical arcs, G5 cubic splines (XY plane, I J the first contr
 P Q the second from the end; I J left out after a G5 mirror its P Q, as LinuxCNC does), G4 P dwells
 (seconds), G20/G21 units (everything is converted to mm),
 G90/G91, G93/G94 feed modes, G61/G61.1/G64 [P Q] path modes, modal motion (axis words alone), N numbers,
-``( )`` and ``;`` comments, ``%``, block delete ``/``, and the M words M0-M9 and M30 (those that switch the
+``( )`` and ``;`` comments, ``%`` (opened, the program ends at the next one, or at M2/M30; neither is refused,
+as LinuxCNC does), block delete ``/`` (the words, and the rules shared with the waypoint reader, are
+:mod:`toolpath.io.gcodewords`'s), and the M words M0-M9 and M30 (those that switch the
 spindle, coolant or pause make every controller we model wait for the machine to stop). Work offsets
 (G54-G59) are taken as one common origin: what is timed is distance, and offsets do not change it.
 
