@@ -165,7 +165,7 @@ def _refuse_infinite(words, source: str, lineno: int) -> None:
 
 def _line_words(text: str, source: str, lineno: int) -> Words:
     """A general line's words, with the refusals both readers share."""
-    if _O_WORD.match(text):
+    if ("O" in text or "o" in text) and _O_WORD.match(text):
         raise InputError("O-word subroutines and control flow are not read; expand the program first",
                          source, lineno)
     gs: list[float] = []

@@ -166,7 +166,7 @@ class _Program:
         """Follow one line; True at the program's end (M2/M30)."""
         source, lineno, gs, ms = self.source, w.line, w.gs, w.ms
         seen = w.seen
-        for letter, value in seen.items():
+        for letter, value in seen.items() if max(map(abs, seen.values()), default=0.0) > MAX_WORD else ():
             if letter in "XYZIJKRPQ" and abs(value) > MAX_WORD:
                 raise InputError(f"{letter}{value:g}: beyond the magnitude timed ({MAX_WORD:g}; its squares "
                                  "would overflow)", source, lineno)
