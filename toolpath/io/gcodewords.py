@@ -235,6 +235,8 @@ def _move_lines(block: str, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     ends = np.flatnonzero(end)
     length = np.diff(np.concatenate([[-1], ends, [len(b)]]))[:n + 1] - 1
     bad[: len(length)] |= length > _PLAIN_LINE
+    if bad[:n].all():                                          # no line of moves alone, none blank
+        return np.zeros(n, bool), np.zeros(n, bool), np.full((n, len(_LETTERS)), np.nan)
     letter = cls == _LETTER
     seen = np.cumsum(letter, dtype=np.int32)                   # letters up to each byte
     first = np.concatenate([[0], seen[ends]]).astype(np.int32)[line_of]    # letters before its line
