@@ -238,33 +238,43 @@ def test_part_bounds_equal_the_hull_of_sub_arc_control_points(which, pieces, ein
                                    rtol=1e-9, atol=1e-12 * scale ** 2)
 
 
-def _polyline_chords(curve: Curve, seed: int, n: int = 20):
+def _polyline_chords(curve: Curve, seed: int, n: int = 20, to_end: bool = True):
     """Sorted chords that do not overlap (placement._bounds' contract): consecutive vertices over random
-    parameters (joints and the ends among them), a few chords left out (gaps), the inner vertices moved off
-    the curve, two point chords."""
+    parameters (joints and the ends among them, the chord before the last across four segments), a few
+    chords left out (gaps; with ``to_end`` False the last one too, so the chords stop short of the end),
+    the inner vertices moved off the curve, two point chords."""
     rng = np.random.default_rng(seed)
     m = curve.n_segments
-    u = np.unique(np.concatenate([[0.0, 1.0, 2.0, float(m)], rng.uniform(0, m, n - 3)]))
+    u = np.unique(np.concatenate([[0.0, 1.0, 2.0, m - 3.6, m - 0.2, float(m)],
+                                  rng.uniform(0, m - 3.6, n - 5)]))
     P = curve(u)
     P[1:-1] += rng.normal(size=P[1:-1].shape) * 0.05 * float(np.ptp(curve.points, axis=0).max())
     keep = np.ones(len(u) - 1, dtype=bool)
-    keep[[3, len(keep) - 3]] = False
+    keep[[3, len(keep) - 4]] = False
+    keep[-1] = to_end
     u0, u1, P0, P1 = u[:-1][keep], u[1:][keep], P[:-1][keep], P[1:][keep].copy()
     P1[[0, len(P1) // 2]] = P0[[0, len(P1) // 2]]
     return u0, u1, P0, P1
 
 
+def _between(b: np.ndarray) -> float:
+    """A tolerance halfway between the middle two distinct bounds (none at it, to rounding)."""
+    v = np.unique(b)
+    return float(0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2]))
+
+
 @pytest.mark.parametrize("which", range(len(_CURVES)))
 @pytest.mark.parametrize("parts", [1 << 14, 3, 7])
-def test_windowed_bounds_refine_exactly_the_parts_above_the_tolerance(monkeypatch, which, parts):
+@pytest.mark.parametrize("to_end", [True, False])
+def test_windowed_bounds_refine_exactly_the_parts_above_the_tolerance(monkeypatch, which, parts, to_end):
     """placement._bounds: a part whose whole hull clears the tolerance keeps that figure, the others are
     refined into 4 sub-arcs; a chord's bound is the largest of its parts, over blocks of _PARTS parts (a
     chord's parts split between blocks included)."""
     monkeypatch.setattr(placement, "_PARTS", parts)
     c = _CURVES[which]
-    u0, u1, P0, P1 = _polyline_chords(c, 50 + which)
+    u0, u1, P0, P1 = _polyline_chords(c, 50 + which, to_end=to_end)
     fine = _oracle_chord_bounds(c, u0, u1, P0, P1, 4)
-    tol = float(np.median(fine))
+    tol = _between(fine)
     want = _oracle_chord_bounds(c, u0, u1, P0, P1, 4, tol=tol)
     got = placement._bounds(c, u0, u1, P0, P1, tol)
     scale = float(np.abs(c.points).max())
@@ -283,7 +293,7 @@ def test_windowed_bounds_of_a_path_read_by_windows(monkeypatch, parts):
     P = random_walk(12, 2, 5.0, 21)
     c = Curve(P)
     u0, u1, Q0, Q1 = _polyline_chords(c, 60)
-    tol = float(np.median(_oracle_chord_bounds(c, u0, u1, Q0, Q1)))
+    tol = _between(_oracle_chord_bounds(c, u0, u1, Q0, Q1))
     want = _oracle_chord_bounds(c, u0, u1, Q0, Q1, 4, tol=tol)
     got = placement._bounds(Path(P, 0.5, window=3), u0, u1, Q0, Q1, tol)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * float(np.abs(P).max()))
