@@ -499,3 +499,30 @@ def test_point_chords_are_bounded_without_a_floating_point_error():
         got_w = placement._bounds(c, u0, u1, A, A, 1e-9)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(got_w, want, rtol=1e-9, atol=1e-12)
+
+
+def test_a_straight_piece_is_one_chord_and_its_corners_stay_vertices():
+    """A piece whose waypoints are equally spaced on a line is a straight segment (Φ = 0 on it, exactly):
+    the fewest chords is one, from corner to corner, and the corners of the pieces around it are vertices."""
+    P = np.array([[4, 9], [5, 6], [8, 5], [10, 2], [10, 5], [10, 8], [10, 11], [12, 13], [15, 12], [17, 14]],
+                 float)
+    c = Curve(P, breaks=[3, 6])
+    assert _phi_by_gauss(c)[3:6].max() == 0.0
+    for tol in (0.05, 0.002):
+        V, u, opt = chords.tolerance_polyline(c, tol)
+        _check_polyline(c, tol, V, u)
+        assert u[(u >= 3) & (u <= 6)].tolist() == [3.0, 6.0]
+        independent = _phi_by_gauss(c).sum() / np.sqrt(8 * tol)
+        assert abs(opt / independent - 1) <= 2e-3
+
+
+@pytest.mark.parametrize("alpha", [0.5, 1.0])
+def test_tolerance_polyline_does_not_depend_on_the_unit(alpha):
+    """The same curve and tolerance in another unit (both times 2⁻⁸, exact in binary; Φ and h scale by 2⁻⁴)
+    give the same parameters and the same vertices in that unit."""
+    P = random_walk(12, 3, 6.0, 3)
+    s = 2.0 ** -8
+    for tol in (0.05, 0.005):
+        V, u, opt = chords.tolerance_polyline(Curve(P, alpha, breaks=[4, 8]), tol)
+        W, w, o = chords.tolerance_polyline(Curve(P * s, alpha, breaks=[4, 8]), tol * s)
+        assert np.array_equal(w, u) and np.array_equal(W, V * s) and o == opt
