@@ -516,6 +516,19 @@ def test_a_straight_piece_is_one_chord_and_its_corners_stay_vertices():
         assert abs(opt / independent - 1) <= 2e-3
 
 
+def test_pieces_that_begin_straight_still_begin_at_their_corners():
+    """Pieces whose first segment is straight (three equally spaced waypoints on a line: Φ = 0 on it): Φ does
+    not grow there, but the piece's first vertex is still its corner (u = 0 for the first piece)."""
+    P = np.array([[0, 0], [3, 0], [6, 0], [8, 2], [9, 5], [12, 5], [15, 5], [18, 5], [19, 8], [17, 10]], float)
+    c = Curve(P, breaks=[5])
+    phi = _phi_by_gauss(c)
+    assert phi[0] == 0.0 and phi[5] == 0.0 and phi[1:5].min() > 0
+    for tol in (0.05, 0.002):
+        V, u, opt = chords.tolerance_polyline(c, tol)
+        _check_polyline(c, tol, V, u)
+        assert abs(opt / (phi.sum() / np.sqrt(8 * tol)) - 1) <= 2e-3
+
+
 @pytest.mark.parametrize("alpha", [0.5, 1.0])
 def test_tolerance_polyline_does_not_depend_on_the_unit(alpha):
     """The same curve and tolerance in another unit (both times 2⁻⁸, exact in binary; Φ and h scale by 2⁻⁴)
