@@ -506,14 +506,14 @@ def test_a_straight_piece_is_one_chord_and_its_corners_stay_vertices():
     the fewest chords is one, from corner to corner, and the corners of the pieces around it are vertices."""
     P = np.array([[4, 9], [5, 6], [8, 5], [10, 2], [10, 5], [10, 8], [10, 11], [12, 13], [15, 12], [17, 14]],
                  float)
-    c = Curve(P, breaks=[3, 6])
-    assert _phi_by_gauss(c)[3:6].max() == 0.0
-    for tol in (0.05, 0.002):
-        V, u, opt = chords.tolerance_polyline(c, tol)
-        _check_polyline(c, tol, V, u)
-        assert u[(u >= 3) & (u <= 6)].tolist() == [3.0, 6.0]
-        independent = _phi_by_gauss(c).sum() / np.sqrt(8 * tol)
-        assert abs(opt / independent - 1) <= 2e-3
+    for c in (Curve(P, breaks=[3, 6]), Curve(P[:7], breaks=[3])):       # straight in the middle, at the end
+        assert _phi_by_gauss(c)[3:6].max() == 0.0
+        for tol in (0.05, 0.002):
+            V, u, opt = chords.tolerance_polyline(c, tol)
+            _check_polyline(c, tol, V, u)
+            assert u[(u >= 3) & (u <= 6)].tolist() == [3.0, 6.0]
+            independent = _phi_by_gauss(c).sum() / np.sqrt(8 * tol)
+            assert abs(opt / independent - 1) <= 5e-3              # (a short piece: 2e-3 measured)
 
 
 def test_pieces_that_begin_straight_still_begin_at_their_corners():

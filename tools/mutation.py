@@ -115,11 +115,11 @@ TARGETS = {
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "chords.py": dict(
         functions=["tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds", "_chord_bounds_block"],
-        tests=["tests/test_mutation_guards_arclength.py"],
+        tests=["tests/test_mutation_kill_placement.py"],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "placement.py": dict(
         functions=["part_bounds", "_bounds", "_dot", "windowed_polyline"],
-        tests=["tests/test_tolerance_windows.py"],
+        tests=["tests/test_mutation_kill_placement.py"],
         env={}),
 }
 
