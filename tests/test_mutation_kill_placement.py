@@ -169,7 +169,7 @@ def test_chord_bounds_are_sound_against_dense_sampling(which):
     for pieces in (1, 4):
         got = chords._chord_bounds(c, u0, u1, P0, P1, pieces)
         assert np.all(got >= dense - 1e-12 * scale)
-    # Default pieces = 4 (the hull hugs the curve: within a few per cent above the dense figure here).
+    # The default is 4 sub-arcs a part.
     got = chords._chord_bounds(c, u0, u1, P0, P1)
     np.testing.assert_allclose(got, _oracle_chord_bounds(c, u0, u1, P0, P1, 4), rtol=1e-9,
                                atol=1e-12 * scale)
@@ -188,7 +188,8 @@ def test_chord_bounds_in_blocks_equal_at_once(monkeypatch):
 
 @pytest.mark.parametrize("which", range(len(_CURVES)))
 def test_chord_deviation_bounds_of_consecutive_vertices(which):
-    """Consecutive vertices u (a polyline): chord k from u[k] to u[k + 1], both orders of its ends kept."""
+    """Consecutive vertices u (a polyline, inner vertices moved off the curve): chord k runs from u[k] to
+    u[k + 1]; the default 4 sub-arcs a part, or as given."""
     c = _CURVES[which]
     rng = np.random.default_rng(which)
     u = np.unique(np.concatenate([[0.0, 1.0, float(c.n_segments)], rng.uniform(0, c.n_segments, 9)]))
@@ -208,6 +209,7 @@ def test_chord_deviation_bounds_of_consecutive_vertices(which):
 def test_fixed_order_dot_is_the_row_dot_product(shape):
     rng = np.random.default_rng(len(shape) * 10 + shape[-1])
     a, b = rng.normal(size=shape), rng.normal(size=shape)
+    a0, b0 = a.copy(), b.copy()
     want = np.array([sum(float(x) * float(y) for x, y in zip(p, q))
                      for p, q in zip(a.reshape(-1, shape[-1]), b.reshape(-1, shape[-1]))]).reshape(shape[:-1])
     got = placement._dot(a, b)
@@ -218,7 +220,7 @@ def test_fixed_order_dot_is_the_row_dot_product(shape):
     for k in range(1, shape[-1]):
         seq = seq + a[..., k] * b[..., k]
     assert np.array_equal(got, seq)
-    assert np.array_equal(a, a.copy()) and got is not a[..., 0]
+    assert np.array_equal(a, a0) and np.array_equal(b, b0)          # the sum is not made in an input
 
 
 @pytest.mark.parametrize("which", range(len(_CURVES)))
