@@ -150,8 +150,7 @@ def tolerance_polyline(curve: Curve | Path, tol: float, per_segment: int = 32, s
         piece = np.repeat(np.arange(len(n)), n)
         frac = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)) / n[piece]
         u = np.interp(phi[ends[:-1]][piece] + frac * share[piece], phi, grid)
-        flat = share[piece] <= 0                                 # no curvature: uniform in u
-        u[flat] = off[:-1][piece[flat]] + frac[flat] * (off[1:] - off[:-1])[piece[flat]]
+        # A piece's first vertex is its corner exactly (a piece with no curvature, share 0, has just it).
         u[frac == 0] = off[:-1][piece[frac == 0]]
         return np.unique(np.concatenate([u, [float(m)]]))
 
