@@ -147,6 +147,8 @@ def test_alpha_notes_name_the_rule_that_applies():
     assert certify(P, closed=True).notes == []                  # α = ½: the paper's case, nothing to note
     low = certify(P, alpha=0.3, closed=True)
     assert not low.certified and "never certified" in low.notes[0] and len(low.notes) == 1
+    # under the ignore policies too: the alpha note is the only one (no empty reason put before it)
+    assert certify(P, alpha=0.3, closed=True, corners="ignore", overlaps="ignore").notes == low.notes
     for a in (0.6, 0.75, 1.0):
         c = certify(P, alpha=a, closed=True)
         assert c.certified and len(c.notes) == 1 and "exact hull tests" in c.notes[0]
@@ -361,4 +363,28 @@ def test_a_crossing_polygon_is_refused_naming_its_crossing_edges():
         certify(F, closed=True, overlaps="refine")
     named = {(int(i), int(j)) for i, j in re.findall(r"segment (\d+) \(waypoint \d+ to waypoint \d+\) and "
                                                     r"segment (\d+)", str(e.value))}
+    assert named and named <= crossing
+
+
+def test_invalid_paths_are_refused_by_the_curve_checks_before_any_rule():
+    # The first round builds (checks) the path: its errors are the Curve's, whatever the rules would do.
+    with pytest.raises(ValueError, match="needs at least 2 distinct waypoints, got 1"):
+        certify(np.array([[0.0, 0.0]]))
+    with pytest.raises(ValueError, match="needs at least 3 distinct waypoints, got 2"):
+        certify(np.array([[0.0, 0.0], [1.0, 0.0]]), closed=True)
+    with pytest.raises(ValueError, match="waypoints 1 and 2 coincide"):
+        certify(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [2.0, 1.0]]))
+
+
+def test_an_open_split_path_whose_ends_cross_is_refused_naming_them():
+    # The first and last edges of an open path are not adjacent, even with a split corner between them:
+    # their crossing is a crossing of the polygon (kills treating the open path as wrapping around).
+    P = np.array([[0, -2.0], [0, 2], [3, 4], [6, 6], [9, 4], [9.2, 0.5], [7, 3], [4, 0.5], [2, 0.3], [-2, 0.2]])
+    crossing = _polygon_crossings(P, False)
+    assert (0, len(P) - 2) in crossing
+    c = certify(P, corners="split")
+    assert c.corners_split and not c.certified
+    with pytest.raises(NotCertifiedError, match="touches or crosses itself") as e:
+        certify(P, corners="split", overlaps="refine")
+    named = {(int(i), int(j)) for i, j in re.findall(r"segment (\d+) \([^)]*\) and segment (\d+)", str(e.value))}
     assert named and named <= crossing
