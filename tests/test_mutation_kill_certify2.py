@@ -11,6 +11,7 @@ re-check of later rounds against a fresh check of the refined polygon.
 
 from __future__ import annotations
 
+import math
 import re
 from fractions import Fraction
 
@@ -33,7 +34,8 @@ def _angles(P, closed):
     out = {}
     for v in idx:
         a, b = P[(v - 1) % n] - P[v], P[(v + 1) % n] - P[v]
-        out[v] = float(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
+        a, b = a / math.hypot(*a), b / math.hypot(*b)           # unit arms first (hypot: no underflow)
+        out[v] = float(np.arccos(np.clip(a @ b, -1, 1)))
     return out
 
 
@@ -388,3 +390,15 @@ def test_an_open_split_path_whose_ends_cross_is_refused_naming_them():
         certify(P, corners="split", overlaps="refine")
     named = {(int(i), int(j)) for i, j in re.findall(r"segment (\d+) \([^)]*\) and segment (\d+)", str(e.value))}
     assert named and named <= crossing
+
+
+def test_a_right_angle_between_tiny_axis_aligned_edges_in_an_ordinary_frame():
+    # Edges of 2^-600 along the axes beside a unit edge (frame k = 0): each arm must be scaled by its own
+    # largest component (a component of 0 is no scale), else |a × b| = 2^-1200 underflows to 0 and the
+    # right angle reads as 0° (rules._power_scaled).
+    t = 2.0 ** -600
+    P = np.array([[-1.0, 0.0], [0.0, 0.0], [t, 0.0], [t, t], [t, 1.0]])
+    ang = _angles(P, False)
+    assert ang[2] == pytest.approx(np.pi / 2) and min(ang.values()) > np.pi / 3
+    c = certify(P)
+    assert c.corner_violations == []

@@ -64,7 +64,8 @@ TARGETS = {
     "rules.py": dict(
         functions=["vertex_angles", "corner_violations", "local_violations", "hulls_meet_only_at_joint",
                    "_interior_normal", "_spanning", "_check_normal", "_power_scaled"],
-        tests=["tests/test_mutation_kill_rules.py"] + _CERTIFY_TESTS, env={}),
+        tests=["tests/test_mutation_kill_certify2.py::test_a_right_angle_between_tiny_axis_aligned_edges_in_an_ordinary_frame",
+               "tests/test_mutation_kill_rules.py"] + _CERTIFY_TESTS, env={}),
     "pairs.py": dict(
         functions=["region_boxes", "sweep_pairs", "boxes_meet", "regions_overlap", "_overlap", "_outward32"],
         tests=["tests/test_mutation_kill_pairs.py"] + _CERTIFY_TESTS, env={}),
