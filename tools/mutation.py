@@ -106,7 +106,8 @@ TARGETS = {
         env={}),
     "obstacles.py": dict(
         functions=["Obstacles.candidates", "Obstacles.segment_distance"],
-        tests=["tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_obstacles2.py", "tests/test_mutation_kill_clearance.py",
+               "tests/test_mutation_guards_clearance.py"],
         env={}),
     "clearance.py": dict(
         functions=["_bisect", "_control_distance", "check_clearance", "certify_with_clearance"],

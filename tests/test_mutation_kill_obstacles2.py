@@ -1,0 +1,75 @@
+"""Kill tests for ``toolpath/obstacles.py``'s ``Obstacles.candidates`` and ``Obstacles.segment_distance``
+(``python tools/mutation.py --file obstacles.py``, issue 21, stop 27).
+
+The index must find every triangle within a segment's radius: checked against the exhaustive minimum over
+all triangles (every pair measured by ``distance.segment_triangle_sq``, itself mutation-tested against
+exact oracles), for long segments cut into many pieces, segments centred on the origin and far from it,
+points (zero-length segments), scalar and per-query radii, 2D and 3D queries.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from toolpath.distance import segment_triangle_sq
+from toolpath.obstacles import Obstacles
+
+
+def _brute(P0, P1, T):
+    """Exhaustive distance of every segment to the triangles, and the index of a nearest one."""
+    n, m = len(P0), len(T)
+    q = np.repeat(np.arange(n), m)
+    t = np.tile(np.arange(m), n)
+    d = np.sqrt(segment_triangle_sq(P0[q], P1[q], T[t, 0], T[t, 1], T[t, 2])).reshape(n, m)
+    return d.min(axis=1), d
+
+
+def _lift(P):
+    return np.column_stack([P, np.zeros(len(P))]) if P.shape[1] == 2 else P
+
+
+@pytest.mark.parametrize("offset", [0.0, 40.0])
+def test_segment_distance_equals_the_exhaustive_minimum(offset):
+    rng = np.random.default_rng(7)
+    # small triangles scattered along the x axis between -6 and 6 (sizes 0.02 .. 0.6: several size classes)
+    c = np.column_stack([rng.uniform(-6, 6, 300), rng.uniform(-1, 1, 300), rng.uniform(-0.5, 0.5, 300)])
+    size = np.exp(rng.uniform(np.log(0.02), np.log(0.6), 300))
+    T = c[:, None, :] + size[:, None, None] * rng.normal(size=(300, 3, 3)) + offset
+    obs = Obstacles(T)
+    # segments of length 10 centred on the origin (P0 = −P1 there), shorter ones, and points
+    P0 = np.vstack([[[-5.0, 0.2, 0.0]], [[-5.0, -0.7, 0.3]], rng.uniform(-6, 6, (20, 3)), [[4.9, 0.1, 0.0]]])
+    P1 = np.vstack([[[5.0, 0.2, 0.0]], [[5.0, 0.6, -0.2]], rng.uniform(-6, 6, (20, 3)), [[4.9, 0.1, 0.0]]])
+    P0, P1 = P0 + offset, P1 + offset
+    want, _ = _brute(P0, P1, T)
+    for radius in (0.25, np.linspace(0.05, 1.5, len(P0))):
+        R = np.broadcast_to(radius, (len(P0),))
+        assert ((want < R).sum() > 5) and ((want >= R).sum() > 3)       # both cases present
+        dist, nearest = obs.segment_distance(P0, P1, radius)
+        near = want < R
+        assert np.allclose(dist[near], want[near], rtol=1e-12, atol=1e-12)
+        assert (dist[~near] == R[~near]).all() and (nearest[~near] == -1).all()
+        # the triangle named is one at that distance
+        got = np.sqrt(segment_triangle_sq(P0[near], P1[near], *(T[nearest[near], k] for k in range(3))))
+        assert np.allclose(got, want[near], rtol=1e-12, atol=1e-12)
+
+
+def test_candidates_cover_every_triangle_within_the_radius_2d_queries():
+    rng = np.random.default_rng(11)
+    c = np.column_stack([rng.uniform(-8, 8, 200), rng.uniform(-2, 2, 200), np.zeros(200)])
+    T = c[:, None, :] + 0.1 * rng.normal(size=(200, 3, 3))
+    obs = Obstacles(T)
+    P0 = np.array([[-8.0, 0.0], [-3.0, 1.0], [2.0, -1.5]])
+    P1 = np.array([[8.0, 0.0], [3.0, -1.0], [2.0, -1.5]])
+    radius = 0.4
+    q, t = obs.candidates(_lift(P0), _lift(P1), radius)
+    pairs = set(zip(q.tolist(), t.tolist()))
+    assert len(pairs) == len(q)                                    # de-duplicated
+    ql, tl = obs.candidates(_lift(P0).tolist(), _lift(P1).tolist(), [radius] * len(P0))   # array-likes
+    assert ql.tolist() == q.tolist() and tl.tolist() == t.tolist()
+    _, d = _brute(_lift(P0), _lift(P1), T)
+    within = np.argwhere(d < radius)
+    assert len(within) > 10
+    assert {(int(i), int(j)) for i, j in within} <= pairs
+    dist, _ = obs.segment_distance(P0, P1, radius)
+    assert np.allclose(dist, np.minimum(d.min(axis=1), radius), rtol=1e-12, atol=1e-12)
