@@ -73,3 +73,34 @@ def test_candidates_cover_every_triangle_within_the_radius_2d_queries():
     assert {(int(i), int(j)) for i, j in within} <= pairs
     dist, _ = obs.segment_distance(P0, P1, radius)
     assert np.allclose(dist, np.minimum(d.min(axis=1), radius), rtol=1e-12, atol=1e-12)
+
+
+def _tiny_triangles(centres, size=1e-4):
+    """Near-point triangles (one size class, radius about ``size``) at the given centres."""
+    shape = size * np.array([[1.0, 0.0, 0.0], [-0.5, 0.8, 0.0], [-0.5, -0.8, 0.3]])
+    return np.asarray(centres, float)[:, None, :] + shape[None]
+
+
+def test_triangles_just_beyond_the_ends_along_the_axis_are_found():
+    # A segment of 10 at radius 0.25 is cut into 40 pieces; a triangle 0.99·radius beyond an end along the
+    # axis lies half a piece plus 0.99·radius from the last piece's midpoint: the ball must reach it.
+    R = 0.25
+    for offset in (0.0, 40.0):
+        P0, P1 = np.array([[-5.0, 0, 0]]) + offset, np.array([[5.0, 0, 0]]) + offset
+        T = _tiny_triangles(np.array([[5 + 0.99 * R, 0, 0], [-5 - 0.99 * R, 0, 0], [0, 3.0, 0]]) + offset)
+        obs = Obstacles(T)
+        want, _ = _brute(P0, P1, T)
+        assert want[0] < R
+        dist, nearest = obs.segment_distance(P0, P1, R)
+        assert dist[0] == pytest.approx(want[0], rel=1e-12) and nearest[0] in (0, 1)
+
+
+def test_a_single_triangle_within_reach_and_none_at_all():
+    T = _tiny_triangles([[0.0, 0.1, 0.0]])
+    obs = Obstacles(T)
+    P0, P1 = np.array([[-1.0, 0, 0], [5.0, 5.0, 0]]), np.array([[1.0, 0, 0], [6.0, 5.0, 0]])
+    want, _ = _brute(P0, P1, T)
+    dist, nearest = obs.segment_distance(P0, P1, 0.5)              # one hit in all: the first query's
+    assert dist[0] == pytest.approx(want[0], rel=1e-12) and nearest.tolist() == [0, -1] and dist[1] == 0.5
+    dist, nearest = obs.segment_distance(P0[1:], P1[1:], 0.5)      # no hit at all
+    assert dist.tolist() == [0.5] and nearest.tolist() == [-1]
