@@ -104,3 +104,20 @@ def test_a_single_triangle_within_reach_and_none_at_all():
     assert dist[0] == pytest.approx(want[0], rel=1e-12) and nearest.tolist() == [0, -1] and dist[1] == 0.5
     dist, nearest = obs.segment_distance(P0[1:], P1[1:], 0.5)      # no hit at all
     assert dist.tolist() == [0.5] and nearest.tolist() == [-1]
+
+
+def test_more_candidate_pairs_than_one_block():
+    # 420 triangles and 420 short segments all within reach of each other: 176400 pairs, more than one
+    # block of segment_distance (2^17): every block must be measured.
+    rng = np.random.default_rng(5)
+    T = _tiny_triangles(rng.uniform(-1, 1, (420, 3)), size=1e-2)
+    P0 = rng.uniform(-1, 1, (420, 3))
+    P1 = P0 + rng.uniform(-0.05, 0.05, (420, 3))
+    obs = Obstacles(T)
+    q, _ = obs.candidates(P0, P1, 4.0)
+    assert len(q) == 420 * 420 > 1 << 17
+    want, _ = _brute(P0, P1, T)
+    dist, nearest = obs.segment_distance(P0, P1, 4.0)
+    assert np.allclose(dist, want, rtol=1e-12, atol=1e-15)
+    got = np.sqrt(segment_triangle_sq(P0, P1, *(T[nearest, k] for k in range(3))))
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-15)
