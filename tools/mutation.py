@@ -106,8 +106,9 @@ TARGETS = {
         env={}),
     "obstacles.py": dict(
         functions=["Obstacles.candidates", "Obstacles.segment_distance"],
-        tests=["tests/test_mutation_kill_obstacles2.py", "tests/test_mutation_kill_clearance.py",
-               "tests/test_mutation_guards_clearance.py"],
+        tests=["tests/test_mutation_kill_obstacles2.py",
+               "tests/test_hostile_certify.py::test_clearance_and_inside_are_sound_at_every_scale",
+               "tests/test_mutation_kill_clearance.py", "tests/test_mutation_guards_clearance.py"],
         env={}),
     "clearance.py": dict(
         functions=["_bisect", "_control_distance", "check_clearance", "certify_with_clearance"],
