@@ -107,6 +107,8 @@ def test_a_single_triangle_within_reach_and_none_at_all():
     want, _ = _brute(np.zeros((1, 3)), np.zeros((1, 3)), T)
     assert want[0] < 0.5 and dist[0] == pytest.approx(want[0], rel=1e-12) and nearest.tolist() == [0]
     dist, nearest = obs.segment_distance(P0[1:], P1[1:], 0.5)      # no hit at all
+    q, t = obs.candidates(P0[1:], P1[1:], 0.5)
+    assert q.shape == t.shape == (0,)
     assert dist.tolist() == [0.5] and nearest.tolist() == [-1]
 
 
