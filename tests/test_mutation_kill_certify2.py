@@ -126,11 +126,11 @@ def test_refinement_that_reaches_the_floor_names_the_edge_in_input_units():
     # Two non-adjacent parallel edges 1e-9 apart (1e-10 of the diagonal): refinement halves them until an
     # edge to be halved is at most REFINE_FLOOR of the diagonal, then refuses, naming that edge's length
     # in the input's units. The edges it halved were longer than the floor: the one named is within a
-    # factor 2 below it. (At 2^±500 the same, scaled.)
+    # factor 2 below it. (At 2^490 and 2^-500 the same, scaled.)
     # (away from the origin: the floor is relative to the extent of the path, not to its position)
     P = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0], [5.0, 1.0], [5.0, 1e-9], [2.0, 1e-9], [2.0, 3.0]])
     P = P + [96.0, -64.0]
-    for j in (0, 500, -500):
+    for j in (0, 490, -500):       # 2^490·100 ≈ 3e149: inside the library range (1e150)
         Pj = np.ldexp(P, j)
         diag = float(np.linalg.norm(Pj.max(axis=0) - Pj.min(axis=0)))
         with pytest.raises(NotCertifiedError, match="refinement has reached edges of") as e:
@@ -402,3 +402,15 @@ def test_a_right_angle_between_tiny_axis_aligned_edges_in_an_ordinary_frame():
     assert ang[2] == pytest.approx(np.pi / 2) and min(ang.values()) > np.pi / 3
     c = certify(P)
     assert c.corner_violations == []
+
+
+@pytest.mark.parametrize("points, words", [
+    ([], "shape"),
+    ([[0.0, 0.0], [1e151, 0.0], [2e151, 1.0]], "within"),       # the frame's scaling would hide it
+    ([[0.0, 0.0], [1.0, np.nan], [2.0, 0.0]], "finite"),
+])
+def test_certify_refuses_what_no_curve_can_be_built_on(points, words):
+    # Before: [] raised IndexError, and coordinates beyond 1e150 were certified, their certificate's
+    # curve then failing on first use.
+    with pytest.raises(ValueError, match=words):
+        certify(points, 0.5, False, "split", "refine")

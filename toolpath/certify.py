@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from toolpath import bounds, passes
-from toolpath.curve import Curve, edge_lengths
+from toolpath.curve import Curve, check_coordinates, edge_lengths
 from toolpath.errors import NotCertifiedError, UsageError
 from toolpath.frame import MIN_EDGE, MagnitudeError, frame_exponent, to_frame
 from toolpath.path import Path
@@ -188,6 +188,7 @@ def certify(points, alpha: float = 0.5, closed: bool = False, corners: str = "re
     if overlaps not in OVERLAP_POLICIES:
         raise UsageError(f"overlaps policy must be one of {', '.join(OVERLAP_POLICIES)}, got {overlaps!r}")
     P = np.asarray(points, dtype=float)
+    check_coordinates(P)                   # before the frame's scaling hides a magnitude beyond 1e150
     k = frame_exponent(P)
     if k > 0:                              # tiny: the output curve's rounding is absolute near 1e-308
         L = edge_lengths(np.diff(np.vstack([P, P[:1]]) if closed else P, axis=0))

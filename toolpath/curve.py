@@ -16,7 +16,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["Curve", "MAX_COORDINATE", "Pieces", "edge_lengths", "join_pieces"]
+__all__ = ["Curve", "MAX_COORDINATE", "Pieces", "check_coordinates", "edge_lengths", "join_pieces"]
 
 #: Coordinates beyond this magnitude are refused: squared lengths of edges must not overflow.
 MAX_COORDINATE = 1e150
@@ -75,6 +75,16 @@ class Pieces:
                 f"closed={self.closed}{pieces})")
 
 
+def check_coordinates(P: np.ndarray) -> None:
+    """A ValueError unless ``P`` is an (n, d) array of finite numbers within ±:data:`MAX_COORDINATE`.
+    (The certifier checks its input with it before scaling it to a power-of-two frame, which would
+    hide the magnitude from the curve's own check.)"""
+    if P.ndim != 2 or P.shape[1] < 1:
+        raise ValueError(f"points must have shape (n, d), got {P.shape}")
+    if len(P) and (not np.isfinite(P).all() or np.abs(P).max() > MAX_COORDINATE):
+        raise ValueError(f"coordinates must be finite and within ±{MAX_COORDINATE:g}")
+
+
 class Curve(Pieces):
     """A Catmull-Rom piece through ``points`` (shape ``(n, d)``) with parameter exponent ``alpha``.
 
@@ -124,8 +134,7 @@ class Curve(Pieces):
             P = np.array(points, dtype=float)
         except (TypeError, ValueError):
             raise ValueError("points must be an (n, d) array of numbers") from None
-        if P.ndim != 2 or P.shape[1] < 1:
-            raise ValueError(f"points must have shape (n, d), got {P.shape}")
+        check_coordinates(P)
         if isinstance(alpha, (bool, str)) or not isinstance(alpha, numbers.Real):
             raise ValueError(f"alpha must be a number, got {alpha!r}")
         if not 0.0 <= alpha <= 1.0:
@@ -134,8 +143,6 @@ class Curve(Pieces):
         if n < (3 if closed else 2):
             raise ValueError(f"a {'closed' if closed else 'open'} curve needs at least "
                              f"{3 if closed else 2} distinct waypoints, got {n}")
-        if not np.isfinite(P).all() or np.abs(P).max() > MAX_COORDINATE:
-            raise ValueError(f"coordinates must be finite and within ±{MAX_COORDINATE:g}")
         E = np.diff(P, axis=0)
         if closed:
             E = np.vstack([E, P[:1] - P[-1:]])
