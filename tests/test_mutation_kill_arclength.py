@@ -98,6 +98,14 @@ def test_a_count_sample_exactly_at_a_corner_starts_the_next_piece():
         want = [_point_at(c1.bezier, _lengths(c1.bezier), k * L / q) for k in range(q)] + \
                [_point_at(c2.bezier, _lengths(c2.bezier), k * L / q) for k in range(q)] + [c2.points[-1]]
         np.testing.assert_allclose(s.points, want, rtol=0, atol=1e-12 * L)
+    # Two samples: the first piece holds the start, the second the end. Three curves, three samples (at
+    # 0, 1.5 L and 3 L): one in each.
+    assert sample_path([c1, c2], count=2).bounds.tolist() == [[0, 1], [1, 2]]
+    c3 = Curve(P + [20.0, 0.0])
+    s = sample_path([c1, c2, c3], count=3)
+    assert s.bounds.tolist() == [[0, 1], [1, 2], [2, 3]]
+    np.testing.assert_allclose(s.points, [P[0], _point_at(c2.bezier, _lengths(c2.bezier), L / 2), c3.points[-1]],
+                               rtol=0, atol=1e-12 * L)
 
 
 # --- sample_path(step=...) and sample_path(tolerance=...): the pieces' bounds ------------------------
@@ -282,3 +290,17 @@ def test_arc_lengths_outside_the_curve_are_clipped_to_its_ends(window, numpy_inv
         L = arc.total
         np.testing.assert_allclose(got[:2], [c.points[0]] * 2, rtol=0, atol=1e-12 * L)
         np.testing.assert_allclose(got[2:], [_end(c)] * 2, rtol=0, atol=1e-12 * L)
+
+
+def test_inverse_where_the_speed_nearly_vanishes(numpy_inverse):
+    # α = 1 (speeds near zero, Theorem 1), 300 samples: every one within 2e-12 of the length (Newton's
+    # tolerance is 1e-12 of the panel; measured 1.3e-13). A step accepted as final without the re-check,
+    # where the curvature bound does not hold, leaves up to 1.9e-11 here.
+    P, alpha, closed = _INVERSE_CASES[2]
+    c = Curve(P, alpha=alpha, closed=closed)
+    L = _lengths(c.bezier)
+    cum = np.concatenate([[0.0], np.cumsum(L)])
+    s = np.random.default_rng(0).uniform(0, L.sum(), 300)
+    seg, t = ArcLength(c, window=3).locate(s)
+    got = np.array([_arc_to(c.bezier[i], x) for i, x in zip(seg, t)])
+    np.testing.assert_allclose(got, s - cum[seg], rtol=0, atol=2e-12 * L.sum())

@@ -103,15 +103,26 @@ TARGETS = {
         env={}),
     "arcwindow.py": dict(
         functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],
-        tests=["tests/test_mutation_guards_arclength.py"],
+        tests=[f"tests/test_mutation_kill_arclength.py::{t}" for t in (
+            "test_inverse_at_any_scale_to_1e_12_of_the_length",
+            "test_inverse_guess_is_close_and_newton_finishes_in_one_full_step_for_most",
+            "test_locate_returns_the_segment_whose_arc_length_interval_holds_s",
+            "test_inverse_of_more_samples_than_one_block",
+            "test_step_bounds_and_every_pieces_last_step_against_quadrature",
+            "test_arc_lengths_outside_the_curve_are_clipped_to_its_ends",
+            "test_inverse_where_the_speed_nearly_vanishes")],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "arclength.py": dict(
         functions=["ArcLength.locate", "ArcLength.multiples"],
-        tests=["tests/test_mutation_guards_arclength.py"],
+        tests=["tests/test_mutation_kill_arclength.py"] + [f"tests/test_mutation_guards_arclength.py::{t}" for t in (
+            "test_count_over_split_paths_against_quadrature", "test_step_over_split_paths_against_quadrature",
+            "test_locate_and_points_at_arc_length_against_quadrature")],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "sampling.py": dict(
         functions=["sample_count", "sample_path"],
-        tests=["tests/test_mutation_guards_arclength.py"],
+        tests=["tests/test_mutation_kill_arclength.py"] + [f"tests/test_mutation_guards_arclength.py::{t}" for t in (
+            "test_count_over_split_paths_against_quadrature", "test_step_over_split_paths_against_quadrature",
+            "test_locate_and_points_at_arc_length_against_quadrature")],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "chords.py": dict(
         functions=["tolerance_polyline", "_chord_bounds", "_chord_deviation_bounds", "_chord_bounds_block"],
