@@ -211,6 +211,20 @@ def _arc_to(b, t):
     return quad(lambda u: _speed(b, u), 0, t, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
 
 
+def _case(case):
+    """Curve number ``case``, its segment lengths (quad) and their prefix sums."""
+    P, alpha, closed = _INVERSE_CASES[case]
+    c = Curve(P, alpha=alpha, closed=closed)
+    L = _lengths(c.bezier)
+    return c, L, np.concatenate([[0.0], np.cumsum(L)])
+
+
+def _assert_forward(c, cum, s, seg, t, atol):
+    """Checked forwards: the arc length (quad) from the start of segment seg to t is s − cum[seg]."""
+    got = np.array([_arc_to(c.bezier[i], x) for i, x in zip(seg, t)])
+    np.testing.assert_allclose(got, s - cum[seg], rtol=0, atol=atol)
+
+
 @pytest.mark.parametrize("case", range(len(_INVERSE_CASES)))
 def test_inverse_at_any_scale_to_1e_12_of_the_length(case, numpy_inverse):
     # The same curve scaled by powers of two (exact): the inverse's tolerances are relative to the
@@ -218,16 +232,13 @@ def test_inverse_at_any_scale_to_1e_12_of_the_length(case, numpy_inverse):
     # segment) from the start of the segment found to its t is s less the segments before, to within
     # 1e-12 of the length (measured: 5e-14 at every scale).
     P, alpha, closed = _INVERSE_CASES[case]
-    c0 = Curve(P, alpha=alpha, closed=closed)
-    L = _lengths(c0.bezier)
-    cum = np.concatenate([[0.0], np.cumsum(L)])
+    c0, L, cum = _case(case)
     s = np.concatenate([np.random.default_rng(case).uniform(0, L.sum(), 12), cum[1:-1], [0.0, L.sum()]])
     for scale in (2.0 ** -500, 2.0 ** -30, 1.0, 2.0 ** 400):
         arc = ArcLength(Curve(P * scale, alpha=alpha, closed=closed), window=3)
         seg, t = arc.locate(s * scale)
         assert np.all((t >= 0) & (t <= 1)) and np.all((seg >= 0) & (seg < c0.n_segments))
-        got = np.array([_arc_to(c0.bezier[i], x) for i, x in zip(seg, t)])
-        np.testing.assert_allclose(got, s - cum[seg], rtol=0, atol=1e-12 * L.sum())
+        _assert_forward(c0, cum, s, seg, t, 1e-12 * L.sum())
 
 
 @pytest.mark.parametrize("case", range(len(_INVERSE_CASES)))
@@ -265,18 +276,14 @@ def test_inverse_guess_is_close_and_newton_finishes_in_one_full_step_for_most(ca
 def test_inverse_of_more_samples_than_one_block(numpy_inverse):
     # 70 000 samples: more than two of the inverse's blocks of 2^15; every one is where locating it
     # alone puts it, and a spread of them (in every block) is checked forwards against quad.
-    P, alpha, closed = _INVERSE_CASES[0]
-    c = Curve(P, alpha=alpha, closed=closed)
-    L = _lengths(c.bezier)
-    cum = np.concatenate([[0.0], np.cumsum(L)])
+    c, L, cum = _case(0)
     s = np.random.default_rng(7).uniform(0, L.sum(), 70_000)
     arc = ArcLength(c)
     seg, t = arc.locate(s)
     pick = np.arange(0, len(s), 997)
     seg1, t1 = np.transpose([np.concatenate(arc.locate(s[k:k + 1])) for k in pick])
     assert np.array_equal(seg[pick], seg1) and np.allclose(t[pick], t1, rtol=0, atol=1e-13)
-    got = np.array([_arc_to(c.bezier[i], x) for i, x in zip(seg[pick], t[pick])])
-    np.testing.assert_allclose(got, s[pick] - cum[seg[pick]], rtol=0, atol=1e-12 * L.sum())
+    _assert_forward(c, cum, s[pick], seg[pick], t[pick], 1e-12 * L.sum())
 
 
 @pytest.mark.parametrize("window", [3, 4096])
@@ -296,11 +303,7 @@ def test_inverse_where_the_speed_nearly_vanishes(numpy_inverse):
     # α = 1 (speeds near zero, Theorem 1), 300 samples: every one within 2e-12 of the length (Newton's
     # tolerance is 1e-12 of the panel; measured 1.3e-13). A step accepted as final without the re-check,
     # where the curvature bound does not hold, leaves up to 1.9e-11 here.
-    P, alpha, closed = _INVERSE_CASES[2]
-    c = Curve(P, alpha=alpha, closed=closed)
-    L = _lengths(c.bezier)
-    cum = np.concatenate([[0.0], np.cumsum(L)])
+    c, L, cum = _case(2)
     s = np.random.default_rng(0).uniform(0, L.sum(), 300)
     seg, t = ArcLength(c, window=3).locate(s)
-    got = np.array([_arc_to(c.bezier[i], x) for i, x in zip(seg, t)])
-    np.testing.assert_allclose(got, s - cum[seg], rtol=0, atol=2e-12 * L.sum())
+    _assert_forward(c, cum, s, seg, t, 2e-12 * L.sum())
