@@ -307,3 +307,22 @@ def test_inverse_where_the_speed_nearly_vanishes(numpy_inverse):
     s = np.random.default_rng(0).uniform(0, L.sum(), 300)
     seg, t = ArcLength(c, window=3).locate(s)
     _assert_forward(c, cum, s, seg, t, 2e-12 * L.sum())
+
+
+@pytest.mark.parametrize("case", [0, 2])
+@pytest.mark.parametrize("start", ["low", "high", "random"])
+def test_newton_converges_from_any_start_in_the_panel(case, start, numpy_inverse):
+    # The bracketed Newton iteration (the safety net behind the guess) from the panel's ends or from
+    # random points: every sample ends within 2e-12 of the length of its root (checked forwards).
+    c, L, cum = _case(case)
+    w = ArcLength(c)._build(0)
+    w.locate(np.zeros(1), np.zeros(1))                     # the inverse's tables
+    s = np.random.default_rng(case).uniform(0, L.sum(), 200)
+    p = np.clip(np.searchsorted(w._phi[:-1], s, side="right") - 1, 0, w.n_panels - 1)
+    r = np.clip(s - w._phi[p], 0.0, w._plen[p])
+    x0 = {"low": -np.ones(len(s)), "high": np.ones(len(s)),
+          "random": np.random.default_rng(1).uniform(-1, 1, len(s))}[start]
+    x = w._newton(p, r, x0)
+    assert np.all(np.abs(x) <= 1)
+    seg, t = w._pseg[p], w._pa[p] + 0.5 * (w._pb[p] - w._pa[p]) * (x + 1.0)
+    _assert_forward(c, cum, s, seg, t, 2e-12 * L.sum())

@@ -104,13 +104,14 @@ TARGETS = {
     "arcwindow.py": dict(
         functions=["_Window._inverse_tables", "_Window.locate", "_Window._locate_block", "_Window._newton"],
         tests=[f"tests/test_mutation_kill_arclength.py::{t}" for t in (
+            "test_newton_converges_from_any_start_in_the_panel",
+            "test_inverse_where_the_speed_nearly_vanishes",
             "test_inverse_at_any_scale_to_1e_12_of_the_length",
             "test_inverse_guess_is_close_and_newton_finishes_in_one_full_step_for_most",
             "test_locate_returns_the_segment_whose_arc_length_interval_holds_s",
             "test_inverse_of_more_samples_than_one_block",
             "test_step_bounds_and_every_pieces_last_step_against_quadrature",
-            "test_arc_lengths_outside_the_curve_are_clipped_to_its_ends",
-            "test_inverse_where_the_speed_nearly_vanishes")],
+            "test_arc_lengths_outside_the_curve_are_clipped_to_its_ends")],
         env={"TOOLPATH_NO_KERNEL": "1"}),
     "arclength.py": dict(
         functions=["ArcLength.locate", "ArcLength.multiples"],
