@@ -326,3 +326,14 @@ def test_newton_converges_from_any_start_in_the_panel(case, start, numpy_inverse
     assert np.all(np.abs(x) <= 1)
     seg, t = w._pseg[p], w._pa[p] + 0.5 * (w._pb[p] - w._pa[p]) * (x + 1.0)
     _assert_forward(c, cum, s, seg, t, 2e-12 * L.sum())
+
+
+@pytest.mark.parametrize("case", [0, 2])
+def test_inverse_just_inside_the_ends_of_every_segment(case, numpy_inverse):
+    # Just after a segment's start and just before its end (1e-11 to 1e-5 of it), where a Newton step
+    # may overshoot the panel's end: within 2e-12 of the length.
+    c, L, cum = _case(case)
+    d = np.array([1e-11, 1e-9, 1e-7, 1e-5])
+    s = np.concatenate([cum[:-1, None] + d * L[:, None], cum[1:, None] - d * L[:, None]]).ravel()
+    seg, t = ArcLength(c).locate(s)
+    _assert_forward(c, cum, s, seg, t, 2e-12 * L.sum())
