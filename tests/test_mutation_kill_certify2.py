@@ -414,3 +414,9 @@ def test_certify_refuses_what_no_curve_can_be_built_on(points, words):
     # curve then failing on first use.
     with pytest.raises(ValueError, match=words):
         certify(points, 0.5, False, "split", "refine")
+
+
+def test_alpha_note_shows_alpha_as_given():
+    # {:g} printed 0.9999999 as "1": the note then named a different curve than the one certified.
+    notes = certify(clean_contour(40), alpha=0.9999999, closed=True, overlaps="ignore").notes
+    assert any(n.startswith("alpha 0.9999999 != 1/2") for n in notes), notes

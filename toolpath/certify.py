@@ -218,11 +218,12 @@ def _certify(P, alpha, closed, corners, overlaps, origin, max_rounds, allow_cros
     origin = np.arange(len(P)) if origin is None else np.asarray(origin, dtype=np.intp)
     wp = _waypoint_namer(lines)
     cert = Certificate(float(alpha), bool(closed))
+    shown = np.format_float_positional(float(alpha), trim="-")    # 0.9999999, not {:g}'s "1"
     if alpha < 0.5:
-        cert.notes.append(f"alpha {alpha:g} < 1/2: the distance of the curve to its polygon is unbounded in "
+        cert.notes.append(f"alpha {shown} < 1/2: the distance of the curve to its polygon is unbounded in "
                           "general (paper §4) and segments may cusp (Theorem 1); never certified")
     elif alpha != 0.5:
-        cert.notes.append(f"alpha {alpha:g} != 1/2: the adjacent rule is checked with exact hull tests, "
+        cert.notes.append(f"alpha {shown} != 1/2: the adjacent rule is checked with exact hull tests, "
                           "since the paper's pi/3 angle is proven for alpha = 1/2 only")
     at, ang = corner_violations(P, closed) if corners_found is None else corners_found
     cert.corner_violations = [(int(origin[v]), float(x)) for v, x in zip(at, ang)]
