@@ -40,7 +40,7 @@ _OPTIONS = [
     click.option("--plunge-feed", "plunge_feed", type=float, default=None,
                  help="Feed of the plunge to the start (default 150 mm/min, 6 in/min)."),
     click.option("--safe-z", "safe_z", type=float, default=None,
-                 help="Height of rapid moves (default 5 mm, 0.2 in)."),
+                 help="Height of rapid moves (default 5 mm, 0.2 in, over the path's top, rounded up)."),
     click.option("--units", type=click.Choice(("mm", "in")), default=None,
                  help="Program units G21/G20; coordinates are converted from the input's units (G-code "
                       "input: its own; other input: mm). Default: the input's units."),
