@@ -47,19 +47,24 @@ def test_rapids_clear_the_printed_top_by_the_default_clearance(tmp_path, points,
     rapid, cut = printed(text)
     top = max(cut)
     assert top >= points[:, 2].max() - 0.01
-    # Every rapid is at one safe Z, a whole mm, at least 5 mm over every cutting Z and at most 5 mm
-    # over the curve's Bézier hull (plus the tolerance and the print unit), rounded up.
+    # Every rapid is at one safe Z, a whole mm, at least 5 mm over every printed cutting Z, and 5 mm over
+    # the top of the curve's Bézier hull rounded up.
     assert len(set(rapid)) == 1
     safe = rapid[0]
     assert safe == round(safe) and safe - top >= 5.0
-    assert safe <= 5.0 + math.ceil(Curve(points, 0.5, False).bezier[..., 2].max() + 0.0101)
-    assert f"safe Z {safe:g} mm" in text and "over the path's" in text
+    hull = Curve(points, 0.5, False).bezier[..., 2].max()
+    assert safe == 5.0 + math.ceil(max(hull, 0.0))
+    assert f"safe Z {safe:g} mm" in text
+    assert ("over the path's" in text) == (hull > 0)             # the header says why it is not 5
 
 
 def test_flat_and_low_paths_keep_safe_z_5():
     pts = np.array([[0, 0], [10, 0], [20, 5], [30, 0]], float)
     text = render_curves([Curve(pts, 0.5, False)], GcodeSettings())
     rapid, cut = printed(text)
+    assert set(rapid) == {5.0} and max(cut) == 0.0
+    flat = np.column_stack([pts, np.zeros(4)])                  # 3D, cut at Z 0: as a 2D path
+    rapid, cut = printed(render_curves([Curve(flat, 0.5, False)], GcodeSettings()))
     assert set(rapid) == {5.0} and max(cut) == 0.0
     low = np.column_stack([pts, [-2.0, -1.0, -3.0, -2.0]])
     rapid, cut = printed(render_curves([Curve(low, 0.5, False)], GcodeSettings()))
@@ -73,7 +78,7 @@ def test_inch_programs_round_to_a_tenth():
     hull = Curve(RISING / 25.4, 0.5, False).bezier[..., 2].max()
     assert len(set(rapid)) == 1 and rapid[0] - top >= 0.2 - 1e-12
     assert round(rapid[0] * 10, 9) == round(rapid[0] * 10)            # a tenth of an inch
-    assert rapid[0] <= 0.2 + math.ceil((hull + 0.01 + 1e-4) * 10) / 10 + 1e-12   # GcodeSettings: tolerance 0.01
+    assert rapid[0] == pytest.approx(0.2 + math.ceil(hull * 10) / 10, abs=1e-12)
 
 
 def test_an_explicit_safe_z_is_kept_and_one_below_the_path_refused(tmp_path):

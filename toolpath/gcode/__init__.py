@@ -22,7 +22,7 @@ from toolpath.gcode.arcfit import plan_arcs, plan_arcs_pieces
 from toolpath.gcode.motion import Motion, dense_points, plan_lines, plan_lines_pieces, plan_splines, plan_timed
 from toolpath.gcode.settings import (ARC_RADIUS_TOL, DEFAULT_FEED, DEFAULT_PLUNGE, DEFAULT_SAFE_Z,
                                      MIN_ARC_RADIUS, GcodeSettings, check_motion_supported)
-from toolpath.gcode.writer import check_safe_z_reach, render, top_bound, with_default_safe_z, write_program
+from toolpath.gcode.writer import check_safe_z_reach, render, with_default_safe_z, write_program
 from toolpath.gcode.pathplan import check_arc_floor, check_budget, plan_path
 
 __all__ = ["ARC_RADIUS_TOL", "DEFAULT_FEED", "DEFAULT_PLUNGE", "DEFAULT_SAFE_Z", "DIALECTS",
@@ -57,7 +57,7 @@ def plan(curves: list[Curve], settings: GcodeSettings, sampler=None) -> list[Mot
 
 def render_curves(curves: list[Curve], settings: GcodeSettings, sampler=None) -> str:
     top = max((float(c.bezier[..., 2].max()) for c in curves if c.dim == 3), default=0.0)
-    s = with_default_safe_z(settings, top_bound(top, settings) if top else 0.0)
+    s = with_default_safe_z(settings, top)
     return render(plan(curves, s, sampler), s)
 
 

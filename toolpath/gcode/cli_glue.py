@@ -183,7 +183,7 @@ def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=
     and its ``motion`` report returned."""
     from toolpath.gcode import render_curves, write_program
     from toolpath.gcode.pathplan import bezier_top, plan_windows, scale_path
-    from toolpath.gcode.writer import table_of_windows, top_bound, with_default_safe_z
+    from toolpath.gcode.writer import table_of_windows, with_default_safe_z
     from toolpath.io.output import atomic_output
     wp = prep.waypoints
     header = {"input": wp.source, "waypoints": len(wp), "pieces": path.n_pieces, "closed": prep.closed,
@@ -191,7 +191,7 @@ def write_gcode_output(output, prep, path, opts: dict, tolerance=None, decimals=
     s = settings_from(opts, tolerance, decimals, wp.units, header)
     factor = _unit_factor(wp.units, s.units)
     scaled_path = scale_path(path, factor)
-    s = with_default_safe_z(s, top_bound(bezier_top(scaled_path), s) if path.dim == 3 else 0.0)
+    s = with_default_safe_z(s, bezier_top(scaled_path))
     if machine is None:
         # Planned and printed window by window: only the printed counts of the moves are held whole
         # (every check is made on them before the first line is written).

@@ -30,7 +30,7 @@ from toolpath.gcode.numfmt import format_counts, format_values, quantize
 from toolpath.gcode.settings import DEFAULT_SAFE_Z, MOTION_NAMES, GcodeSettings, check_motion_supported
 
 __all__ = ["CHUNK_MOVES", "GcodeSettings", "check_safe_z_reach", "default_safe_z",
-           "top_bound", "with_default_safe_z", "fit_line_limit", "header_lines", "render",
+           "with_default_safe_z", "fit_line_limit", "header_lines", "render",
            "table_of_windows", "write_program"]
 
 #: Moves per chunk of text in :func:`write_program` (a few MB of text at a time).
@@ -141,7 +141,10 @@ def default_safe_z(top: float, units: str) -> float:
 
 def with_default_safe_z(settings: GcodeSettings, top: float) -> GcodeSettings:
     """``settings`` with the default safe Z (:func:`default_safe_z`) for a program whose highest point is
-    at most ``top``, noted in the header; unchanged when a safe Z is given."""
+    at most ``top``, noted in the header; unchanged when a safe Z is given. From a curve, ``top`` is its
+    highest Bézier control point: the printed moves' ends are curve points rounded to the print unit and
+    Z is linear along lines and helical arcs (G5 moves are flat), so no printed Z exceeds the whole
+    number of mm (tenth of an inch) at or above it."""
     if settings.safe_z is not None:
         return settings
     header = copy.deepcopy(settings.header)
@@ -149,14 +152,6 @@ def with_default_safe_z(settings: GcodeSettings, top: float) -> GcodeSettings:
     if top > 0:
         header["safe_z_note"] = f"{DEFAULT_SAFE_Z[settings.units]:g} {settings.units} over the path's top"
     return replace(settings, safe_z=default_safe_z(top, settings.units), header=header)
-
-
-def top_bound(control_top: float, settings: GcodeSettings) -> float:
-    """An upper bound of a program's highest point from its curve's highest Bézier control point (the
-    curve lies in their hull): the printed moves lie within the tolerance of the curve, their ends
-    rounded by half a print unit (lines and helical arcs are linear in Z, G5 moves flat)."""
-    s = settings.resolved()
-    return control_top + s.tolerance + 10.0 ** -s.decimals
 
 
 def table_of_windows(windows, settings: GcodeSettings, batch: int = CHUNK_MOVES) -> MoveTable:
