@@ -126,13 +126,13 @@ def test_refinement_that_reaches_the_floor_names_the_edge_in_input_units():
     # Two non-adjacent parallel edges 1e-9 apart (1e-10 of the diagonal): refinement halves them until an
     # edge to be halved is at most REFINE_FLOOR of the diagonal, then refuses, naming that edge's length
     # in the input's units. The edges it halved were longer than the floor: the one named is within a
-    # factor 2 below it. (At 2^490 and 2^-500 the same, scaled.)
+    # factor 2 below it. (At 2^490, 2^-500 and 2^-830 the same, scaled.)
     # (away from the origin: the floor is relative to the extent of the path, not to its position)
     P = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0], [5.0, 1.0], [5.0, 1e-9], [2.0, 1e-9], [2.0, 3.0]])
     P = P + [96.0, -64.0]
-    for j in (0, 490, -500):       # 2^490·100 ≈ 3e149: inside the library range (1e150)
+    for j in (0, 490, -500, -830):   # 2^490·100 ≈ 3e149: inside the range (1e150); 2^-830: squares underflow
         Pj = np.ldexp(P, j)
-        diag = float(np.linalg.norm(Pj.max(axis=0) - Pj.min(axis=0)))
+        diag = float(np.ldexp(np.linalg.norm(P.max(axis=0) - P.min(axis=0)), j))   # exact scaling: no underflow
         with pytest.raises(NotCertifiedError, match="refinement has reached edges of") as e:
             certify(Pj, overlaps="refine")
         got = float(re.search(r"edges of ([0-9.e+-]+) \(", str(e.value)).group(1))
