@@ -420,3 +420,12 @@ def test_alpha_note_shows_alpha_as_given():
     # {:g} printed 0.9999999 as "1": the note then named a different curve than the one certified.
     notes = certify(clean_contour(40), alpha=0.9999999, closed=True, overlaps="ignore").notes
     assert any(n.startswith("alpha 0.9999999 != 1/2") for n in notes), notes
+
+
+def test_refinement_refuses_at_once_when_an_overlapping_edge_is_already_at_the_floor():
+    # The floor is tested on the edges to be halved: here the path's last edge, 1e-11 long (1e-12 of the
+    # diagonal, below REFINE_FLOOR), lies 1e-9 over segment 0 before any point is inserted. (Testing the
+    # edge before it, 1 long, went on refining.)
+    P = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 1.0], [5.0, 1.0], [5.0, 1e-9], [4.99999999999, 1e-9]])
+    with pytest.raises(NotCertifiedError, match=r"reached edges of 1e-11 \(0 points inserted in 0 rounds\)"):
+        certify(P, overlaps="refine")
